@@ -1,27 +1,47 @@
 """Build the compiled core: cext/ (hand-written) + generated/ (from `modelgen generate`).
 
 Metadata lives in pyproject.toml; this file only lists the extension's sources, which a glob
-must find (the generated tree changes with the vehicles and observers). Building needs only a
-C compiler: neither CasADi nor SymPy.
+must find (the generated tree changes with the vehicles and observers), and ships the
+extension's own C sources inside the package (``modelgen/_cext``), from which `modelgen build`
+compiles a user's vehicle into a core of its own. Building needs only a C compiler: neither
+CasADi nor SymPy.
 """
 
+import shutil
 from pathlib import Path
 
 from setuptools import Extension, setup
+from setuptools.command.build_py import build_py
 
 ROOT = Path(__file__).parent
-sources = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "cext").glob("*.c"))
+CEXT = ROOT / "cext"
+sources = sorted(str(p.relative_to(ROOT)) for p in CEXT.glob("*.c"))
 sources += sorted(str(p.relative_to(ROOT)) for p in (ROOT / "generated").rglob("*.c"))
+# -O2 plus no errno from math functions (lets sqrt inline); no -ffast-math, which would change
+# results and break the bit-for-bit comparisons. One list, read by `modelgen build` too.
+FLAGS = (CEXT / "flags.txt").read_text(encoding="utf-8").split()
+
+
+class BuildPyWithCext(build_py):
+    """Also copy cext/ into the built package as modelgen/_cext."""
+
+    def run(self) -> None:
+        super().run()
+        target = Path(self.build_lib) / "modelgen" / "_cext"
+        target.mkdir(parents=True, exist_ok=True)
+        for path in CEXT.iterdir():
+            if path.suffix in (".c", ".h", ".txt"):
+                shutil.copy2(path, target / path.name)
+
 
 setup(
+    cmdclass={"build_py": BuildPyWithCext},
     ext_modules=[
         Extension(
             "modelgen._core",
             sources=sources,
             include_dirs=["cext"],
-            # -O2 plus no errno from math functions (lets sqrt inline); no -ffast-math, which
-            # would change results and break the bit-for-bit comparisons.
-            extra_compile_args=["-O2", "-fno-math-errno", "-std=c99"],
+            extra_compile_args=FLAGS,
         )
-    ]
+    ],
 )

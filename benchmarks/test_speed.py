@@ -1,12 +1,13 @@
 """pytest-benchmark suite of the compiled core: run with ``pytest benchmarks --benchmark-enable``.
 
 For every full-car observer, five ways of running the same generated step function (see
-:mod:`modelgen.bench.speed`, which ``modelgen bench speed`` runs with more samples and prints as a
-table): the extension's batch run, the plain C loop over the same generated file compiled with
-the extension's flags, CasADi's VM (``mapaccum``), the NumPy reference, and one ``_core.run``
-call per sample from Python. Each benchmark records ``samples`` in its extra_info, so
-nanoseconds per sample are ``stats.min / samples``; ``test_ratios`` (last) puts the ratios of the
-minima into its extra_info and prints them. Nothing here asserts a timing: under
+:mod:`modelgen.analysis.bench.speed`, which ``modelgen bench speed`` runs with more samples and
+prints as a table): the extension's batch run, the plain C loop over the same generated file
+compiled with the extension's flags, CasADi's VM (``mapaccum``), the NumPy oracle
+(:func:`modelgen.observers.oracle.step`), and one ``_core.run`` call per sample from Python.
+Each benchmark records ``samples`` in its extra_info, so nanoseconds per sample are
+``stats.min / samples``; ``test_ratios`` (last) puts the ratios of the minima into its
+extra_info and prints them. Nothing here asserts a timing: under
 ``--benchmark-disable`` (the default of this project's pytest configuration) every function
 runs once, as a smoke test.
 """
@@ -19,13 +20,14 @@ import numpy as np
 import pytest
 
 from modelgen import _core
-from modelgen.bench import speed
-from modelgen.core import Observer
-from modelgen.model import load_model
-from modelgen.reference import MODULES
+from modelgen.analysis.bench import speed
+from modelgen.estimation.observer import Observer
+from modelgen.model.vehicle import load_model
+from modelgen.observers.methods import METHODS, SCHEMES
+from modelgen.observers.oracle import step as oracle_step
 
 VEHICLE = "full_car"
-OBSERVERS = [f"{m}/{s}" for m in speed.METHODS for s in speed.SCHEMES]
+OBSERVERS = [f"{m}/{s}" for m in METHODS for s in SCHEMES]
 N_RUN, N_VM, N_REF, N_CALL = 100_000, 5_000, 300, 1_000
 RESULTS: dict[str, dict[str, float]] = {}
 
@@ -38,15 +40,17 @@ def inputs():
 @pytest.fixture(scope="module")
 def setups(inputs):
     """Per observer: Observer, p, x0, preallocated outputs, CasADi function."""
-    from modelgen.observers.step import step_function
+    from modelgen.codegen.observers.step import step_function
 
     Y, dt, v = inputs
     out = {}
     for name in OBSERVERS:
         method, _, scheme = name.partition("/")
         ob = Observer(VEHICLE, method, scheme)
+        assert ob.core is _core  # a built-in vehicle runs in the installed extension
         info = _core.info(ob.core_name)
-        out[name] = {"ob": ob, "p": ob.parameter_vector(dt, v), "x0": ob.initial_state(Y[0]),
+        p = ob.parameter_vector(ob.design(dt, v)["gains"], v)
+        out[name] = {"ob": ob, "p": p, "x0": ob.initial_state(Y[0]),
                      "X": np.empty((N_RUN, info["nx"])), "OUT": np.empty((N_RUN, info["nout"])),
                      "nc": info["nc"], "f": step_function(VEHICLE, method, scheme)}
     return out
@@ -105,22 +109,21 @@ def test_casadi_vm(benchmark, name, inputs, setups):
 
 
 @pytest.mark.parametrize("name", OBSERVERS)
-def test_numpy_reference(benchmark, name, inputs, setups):
+def test_numpy_oracle(benchmark, name, inputs, setups):
     Y, dt, _ = inputs
     s = setups[name]
     method, _, scheme = name.partition("/")
-    step = getattr(MODULES[method], f"step_{scheme}")
     model = load_model(VEHICLE)
 
     def loop():
         x = s["x0"]
         for k in range(N_REF):
-            x, _ = step(x, Y[k], s["p"], dt, model)
+            x, _ = oracle_step(method, scheme, x, Y[k], s["p"], dt, model)
 
     loop()  # the model-matrix caches
     benchmark.group = name
     benchmark(loop)
-    _record(benchmark, name, "numpy_reference", N_REF)
+    _record(benchmark, name, "numpy_oracle", N_REF)
 
 
 @pytest.mark.parametrize("name", OBSERVERS)
@@ -144,16 +147,16 @@ def test_ratios(benchmark):
     benchmark(lambda: None)
     ratios = {}
     for name, ns in RESULTS.items():
-        if {"extension_run", "c_loop", "casadi_vm", "numpy_reference"} <= set(ns):
+        if {"extension_run", "c_loop", "casadi_vm", "numpy_oracle"} <= set(ns):
             ext = ns["extension_run"]
             ratios[name] = {"ns_per_sample": dict(ns),
                             "extension_vs_c_loop": ext / ns["c_loop"],
                             "casadi_vm_vs_extension": ns["casadi_vm"] / ext,
-                            "numpy_reference_vs_extension": ns["numpy_reference"] / ext}
+                            "numpy_oracle_vs_extension": ns["numpy_oracle"] / ext}
     if not ratios:
         pytest.skip("no timings collected (run with --benchmark-enable)")
     benchmark.extra_info["ratios"] = ratios
     for name, r in ratios.items():
         print(f"{name:20s} ext {r['ns_per_sample']['extension_run']:8.1f} ns  "
               f"ext/C {r['extension_vs_c_loop']:5.2f}  VM/ext {r['casadi_vm_vs_extension']:5.1f}"
-              f"  ref/ext {r['numpy_reference_vs_extension']:6.0f}")
+              f"  oracle/ext {r['numpy_oracle_vs_extension']:6.0f}")

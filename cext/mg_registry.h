@@ -25,13 +25,14 @@ typedef struct {
     const char *layout_hash; /* sha256 of the layout's names, checked by the Python side */
 } mg_entry;
 
-/* The linear model of a vehicle: out = [M, B, K (n_q x n_q each), C, D (n_q x n_u each),
- * static tyre loads (n_u)], matrices row-major, from the flat vehicle parameter vector. */
+/* The model of a vehicle: out = [M, B, K (n_q x n_q each), C, D (n_q x n_u each), static tyre
+ * loads (n_u), tyre offsets (n_u), track signs (n_u), track width (1), deflection Jacobian
+ * (n_u x n_q)], matrices row-major, from the flat vehicle parameter vector. */
 typedef struct {
     const char *vehicle;
     mg_step_f64 eval;        /* arg: p; res: out */
     mg_work work;
-    int nq, nu, np;
+    int nq, nu, np, nout;
 } mg_model;
 
 /* The truth simulator of a vehicle: step(x, u0, v0, u1, v1, p, dt) -> x_next over one output

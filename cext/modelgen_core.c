@@ -3,8 +3,12 @@
  * Hand-written and small: it looks an observer up in the generated registry and runs its step
  * function over a whole measurement array in one C loop, with the GIL released and no allocation
  * per step. Arrays cross the boundary through the buffer protocol (numpy arrays, memoryviews):
- * float64, C-contiguous, exact shapes; the Python side (modelgen/core.py) converts once and
- * allocates the outputs. Every bad argument raises TypeError/ValueError naming it.
+ * float64, C-contiguous, exact shapes; the Python side (modelgen/runtime/core.py) converts once
+ * and allocates the outputs. Every bad argument raises TypeError/ValueError naming it.
+ *
+ * The same source is compiled for every core: the built-in vehicles' (modelgen._core, from
+ * generated/) and each vehicle built by `modelgen build` (its own module, named by
+ * -DMG_MODULE_NAME=<name>, with its own generated registry).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -263,8 +267,9 @@ static PyObject *core_names(PyObject *self, PyObject *unused) {
 
 PyDoc_STRVAR(model_doc,
 "model(vehicle, p, out)\n--\n\n"
-"Evaluate the vehicle's linear model at parameters p (np,) into out (3 nq^2 + 2 nq nu + nu,):\n"
-"M, B, K, C, D row-major, then the static tyre loads (N).");
+"Evaluate the vehicle's model at parameters p (np,) into out (nout,): M, B, K, C, D\n"
+"row-major, the static tyre loads (N), then the geometry (tyre offsets m, track signs,\n"
+"track width m, deflection Jacobian nu x nq, wheel rows; modelgen.model.flat).");
 
 static PyObject *core_model(PyObject *self, PyObject *args) {
     PyObject *oname, *op, *oout;
@@ -276,7 +281,7 @@ static PyObject *core_model(PyObject *self, PyObject *args) {
     for (int i = 0; i < mg_models_size; ++i)
         if (strcmp(mg_models[i].vehicle, name) == 0) e = &mg_models[i];
     if (!e) return PyErr_Format(PyExc_ValueError, "no compiled model for vehicle '%s'", name);
-    Py_ssize_t nout = 3 * e->nq * e->nq + 2 * e->nq * e->nu + e->nu;
+    Py_ssize_t nout = e->nout;
     Py_buffer bp, bout;
     if (get_array(op, "p", -1, e->np, 0, &bp)) return NULL;
     if (get_array(oout, "out", -1, nout, 1, &bout)) { PyBuffer_Release(&bp); return NULL; }
@@ -431,10 +436,18 @@ static PyMethodDef methods[] = {
     {NULL, NULL, 0, NULL},
 };
 
+#ifndef MG_MODULE_NAME
+#define MG_MODULE_NAME _core
+#endif
+#define MG_CAT(a, b) a##b
+#define MG_XCAT(a, b) MG_CAT(a, b)
+#define MG_STR(a) #a
+#define MG_XSTR(a) MG_STR(a)
+
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "modelgen._core",
-    "The generated observers compiled into one extension (see modelgen.core).", -1, methods,
-    NULL, NULL, NULL, NULL,
+    PyModuleDef_HEAD_INIT, MG_XSTR(MG_MODULE_NAME),
+    "Generated observers compiled into one extension (see modelgen.runtime.core).", -1,
+    methods, NULL, NULL, NULL, NULL,
 };
 
-PyMODINIT_FUNC PyInit__core(void) { return PyModule_Create(&module); }
+PyMODINIT_FUNC MG_XCAT(PyInit_, MG_MODULE_NAME)(void) { return PyModule_Create(&module); }

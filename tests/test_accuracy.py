@@ -2,8 +2,9 @@
 
 The goals (docs/accuracy.md) are benchmark figures; these tests assert floors a broken
 observer, gain design, preprocessing or metric cannot pass, each with the figure measured
-when it was set (seed 1). Simulations are shared per process (``modelgen.bench.accuracy
-.simulate`` caches them): lcpc-plates takes 2-9 s, the others about a second.
+when it was set (seed 1). Simulations are shared per process
+(``modelgen.analysis.bench.accuracy.simulate`` caches them): lcpc-plates takes 2-9 s, the others
+about a second.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from modelgen.bench.accuracy import (
+from modelgen.analysis.bench.accuracy import (
     BASELINE_NAMES,
     OBSERVER_NAMES,
     as_json,
@@ -23,10 +24,10 @@ from modelgen.bench.accuracy import (
     run_estimator,
     simulate,
 )
+from modelgen.analysis.evaluation import Accuracy, accuracy
 from modelgen.cli import main
-from modelgen.evaluation import Accuracy, accuracy
-from modelgen.model import VehicleModel
-from modelgen.preprocess import measured_coordinates, measurement_sigmas
+from modelgen.estimation.preprocess import measured_coordinates, measurement_sigmas
+from modelgen.model.vehicle import VehicleModel
 
 
 @pytest.fixture(scope="module")
@@ -40,8 +41,12 @@ def test_lcpc_reports_every_estimator(lcpc):
     assert list(res) == list(OBSERVER_NAMES) + ["akf", "akf-rts"]  # no laser: no inertial
     doc = json.loads(json.dumps(as_json("lcpc-plates", 1, "paper", "auto", res)))
     assert {"scenario", "seed", "sensors", "estimators"} <= set(doc)
+    assert (doc["scenario"], doc["seed"], doc["sensors"]) == ("lcpc-plates", 1, "paper")
+    assert doc["best_observer"] == best_observer(res)
+    assert list(doc["estimators"]) == list(res)
     for name, entry in doc["estimators"].items():
         assert {"rms_mm", "corr", "band_db", "plates_err_mm", "per_wheel"} <= set(entry), name
+        assert entry["rms_mm"] == res[name].rms_mm and entry["corr"] == res[name].corr, name
         assert set(entry["band_db"]) == {"PO", "MO", "GO"}
         assert set(entry["per_wheel"]) == {"rear_left", "rear_right", "front_left",
                                            "front_right"}
@@ -115,14 +120,14 @@ def test_instrumented_preprocessing_against_the_truth(name):
     meas = simulate(name, 1, "instrumented")
     model = VehicleModel(meas.vehicle)
     params = model.load_parameters(meas.metadata["params"])
-    Y = measured_coordinates(meas, model.coordinates, model.coordinate_units, params.values)
+    Y = measured_coordinates(meas, model, params)
     speed = float(meas.speed.mean())
     band = _band_error(meas, Y, meas.truth.q, speed)
     sensed = [i for i, c in enumerate(model.coordinates) if c != "psi"]
     assert np.all(band[sensed] < 2e-4), dict(zip(model.coordinates, band, strict=True))
     if "psi" in model.coordinates:
         assert np.all(Y[:, model.coordinates.index("psi")] == 0.0)
-    sig = measurement_sigmas(meas, model.coordinates, model.coordinate_units, params.values)
+    sig = measurement_sigmas(meas, model, params)
     # The white-noise-equivalent sigmas the Kalman baseline uses describe the in-band error
     # within a factor 3.
     ratio = band[sensed] / sig[sensed]
@@ -149,11 +154,31 @@ def test_cli_json_and_table(capsys):
     assert doc["estimators"]["smo1-implicit"]["per_wheel"]["wheel"]["corr"] > 0.95
     code = main(["bench", "accuracy", "--scenario", "quarter-car", "--estimators",
                  "sta-implicit"])
-    out = capsys.readouterr().out
-    assert code == 0 and "sta-implicit" in out and "best observer" in out
+    out = capsys.readouterr().out.splitlines()
+    assert code == 0
+    # The run the table reports: the same (cached) drive, the same deterministic observer.
+    expected = run_accuracy(simulate("quarter-car", 1, "paper"),
+                            estimators=["sta-implicit"])["sta-implicit"]
+    assert out[0] == ("# accuracy: quarter-car, seed 1, paper sensors, auto gains; "
+                      "band-passed 0.5-50 m, first 100 m skipped")
+    assert out[1].split() == ["estimator", "rms_mm", "corr", "PO_dB", "MO_dB", "GO_dB",
+                              "plates_err_mm"]
+    assert len(out) == 4  # title, header, one estimator, best observer
+    name, rms, corr, po, mo, go, plates = out[2].split()
+    assert name == "sta-implicit" and plates == "-"  # no plates on the quarter-car drive
+    assert float(rms) == pytest.approx(expected.rms_mm, abs=5e-4)
+    assert float(corr) == pytest.approx(expected.corr, abs=5e-5)
+    for band, shown in zip(("PO", "MO", "GO"), (po, mo, go), strict=True):
+        assert float(shown) == pytest.approx(expected.band_db[band], abs=5e-3), band
+    assert float(rms) <= 3.0 and float(corr) >= 0.95
+    assert out[3] == f"# best observer: sta-implicit ({expected.rms_mm:.3f} mm)"
 
 
 def test_cli_rejects_an_estimator_the_sensors_do_not_allow(capsys):
     code = main(["bench", "accuracy", "--scenario", "quarter-car", "--estimators", "inertial"])
     assert code == 1
-    assert "inertial" in capsys.readouterr().err
+    # No laser on the paper suite: the inertial profiler is refused, the others are listed.
+    valid = ", ".join([*OBSERVER_NAMES, "akf", "akf-rts"])
+    assert capsys.readouterr().err.strip() == (
+        f"modelgen bench: error: estimator(s) ['inertial'] not available on the paper suite; "
+        f"valid: {valid}")

@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -22,21 +21,21 @@ import pytest
 from scipy import integrate
 from scipy.linalg import expm
 
-from modelgen.baselines import BASELINES, available, run_baseline
-from modelgen.baselines.akf import (
+from modelgen.analysis.bench.accuracy import simulate
+from modelgen.analysis.evaluation import accuracy
+from modelgen.errors import DataError, SpecError
+from modelgen.estimation.baselines import BASELINES, available, run_baseline
+from modelgen.estimation.baselines.akf import (
     continuous_model,
     discretize,
     filter_smooth,
     kalman_model,
     road_noise,
 )
-from modelgen.baselines.inertial import inertial_profile
-from modelgen.bench.accuracy import simulate
-from modelgen.core import compiled_linear_model
-from modelgen.errors import DataError, SpecError
-from modelgen.evaluation import accuracy
-from modelgen.metrics.spectrum import class_gd_n0
-from modelgen.model import VehicleModel
+from modelgen.estimation.baselines.inertial import inertial_profile
+from modelgen.metrics.iso8608 import iso8608_gd0
+from modelgen.model.vehicle import VehicleModel
+from modelgen.runtime.core import compiled_linear_model
 
 DT = 1e-3
 ROOT = Path(__file__).resolve().parents[1]
@@ -78,7 +77,7 @@ def test_continuous_model_substitutes_the_road_rate(quarter):
 def test_shaping_filter_spectrum_is_iso8608():
     speed, corner = 20.0, 0.011
     a, q_w = road_noise("C", speed, corner)
-    gd = class_gd_n0("C")
+    gd = iso8608_gd0("C")
     for n in (0.05, 0.5, 2.0):  # cycles/m
         f = n * speed
         psd_time = 2 * q_w / ((2 * np.pi * f) ** 2 + a**2)  # one-sided, m^2/Hz
@@ -157,12 +156,15 @@ def test_akf_on_the_quarter_car():
     assert filt.metadata["road_class"] == "C"
 
 
-def test_akf_runs_the_full_car_in_seconds():
+def test_akf_rts_runs_the_full_car():
+    # Its run time is a benchmark figure (`modelgen bench accuracy` reports "seconds"), not a
+    # test assertion.
     meas = simulate("lcpc-plates", 1, "paper")  # 50k samples, 8 DOF: 20 states
-    start = time.perf_counter()
-    run_baseline("akf-rts", meas)
-    elapsed = time.perf_counter() - start
-    assert elapsed < 10.0  # measured about 0.7 s
+    est = run_baseline("akf-rts", meas)
+    n_q, n_u = len(VehicleModel("full_car").coordinates), len(meas.truth.inputs)
+    assert est.q_hat.shape == est.qd_hat.shape == (len(meas), n_q)
+    assert est.u.shape == (len(meas), n_u) and est.inputs == meas.truth.inputs
+    assert np.isfinite(est.q_hat).all() and np.isfinite(est.u).all()
 
 
 def test_inertial_profile_recovers_an_analytic_road():
@@ -219,9 +221,10 @@ def test_baseline_errors():
 def test_baselines_need_neither_sympy_nor_casadi():
     code = (
         "import numpy as np\n"
-        "from modelgen.measurement import Measurement\n"
-        "from modelgen.baselines import run_baseline\n"
-        "import modelgen.evaluation, modelgen.gains, modelgen.preprocess\n"
+        "from modelgen.world.measurement import Measurement\n"
+        "from modelgen.estimation.baselines import run_baseline\n"
+        "import modelgen.analysis.evaluation, modelgen.estimation.gain_design\n"
+        "import modelgen.estimation.preprocess\n"
         "n = 2000; t = np.arange(n) * 1e-3; rng = np.random.default_rng(0)\n"
         "ch = {'z_u_m': rng.normal(0, 1e-3, n), 'z_s_m': rng.normal(0, 1e-3, n)}\n"
         "m = Measurement('quarter_car', 'paper', t, 20 * t, np.full(n, 20.0), ch, None,\n"

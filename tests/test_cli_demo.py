@@ -7,8 +7,13 @@ import json
 import numpy as np
 import pytest
 
+from modelgen import __version__
 from modelgen.cli import main
 from modelgen.io.csv import read_measurement_csv
+from modelgen.io.metadata import decode_metadata
+from modelgen.model.vehicle import load_model
+from modelgen.observers.layout import observer_layout
+from modelgen.world.scenarios import SCENARIOS
 
 
 @pytest.fixture(scope="module")
@@ -43,6 +48,19 @@ def test_estimate_csv_is_the_best_observers_road(demo_dir) -> None:
     road = table.columns["road_wheel_m"]
     assert np.all(np.isfinite(road)) and 1e-4 < np.std(road) < 0.1  # metres, class C road
     assert np.all(np.diff(table.columns["distance_m"]) > 0)
+    # the header is the estimate's provenance, typed (the seed reads back as an int)
+    meta = decode_metadata(table.metadata)
+    assert meta["scenario"] == "quarter-car" and meta["seed"] == 1
+    sc = SCENARIOS["quarter-car"]
+    model = load_model(sc.vehicle)
+    layout = observer_layout(model, method)
+    assert meta["params"] == sc.params
+    assert meta["param_values"] == dict(model.load_parameters(sc.params).values)
+    assert set(meta["design"]["gains"]) == set(layout.parameters[layout.n_vehicle_parameters:])
+    assert meta["design"]["dt"] == pytest.approx(1 / sc.rate_hz, rel=1e-12)
+    assert meta["design"]["speed_mps"] == pytest.approx(sc.speed_kmh / 3.6, rel=1e-12)
+    assert meta["generator"] == f"modelgen {__version__}"
+    assert meta["layout_hash"] == layout.layout_hash()
 
 
 def test_demo_refuses_to_overwrite_without_force(demo_dir, capsys) -> None:

@@ -1,4 +1,8 @@
-"""Tests of ``modelgen iri`` / ``modelgen psd`` and the profile reader (modelgen.profile_text)."""
+"""Tests of ``modelgen iri`` / ``modelgen psd`` and the profile reader
+(:mod:`modelgen.io.profile_text`).
+
+The commands' outputs are checked value by value against the Python API (to the printed
+precision for the text tables), not by looking for substrings."""
 
 from __future__ import annotations
 
@@ -11,8 +15,9 @@ from _shared import data_file
 
 from modelgen.cli import main
 from modelgen.errors import DataError, SpecError
+from modelgen.io.profile_text import ProfileWarning, read_profile
+from modelgen.metrics import spectrum
 from modelgen.metrics.iri import iri_segments
-from modelgen.profile_text import ProfileWarning, read_profile
 
 
 def road(n=2001, spacing=0.25, seed=0):
@@ -33,6 +38,20 @@ def run(capsys, *argv):
     code = main(list(argv))
     out, err = capsys.readouterr()
     return code, out, err
+
+
+def iri_table(out: str, expected) -> None:
+    """The text output of ``modelgen iri`` is the API's result, row by row as printed."""
+    lines = out.splitlines()
+    assert lines[1].split() == ["start_m", "end_m", "iri_m_per_km"]
+    assert lines[2:-1] == [f"{a:12.3f} {b:12.3f} {v:13.5f}" for a, b, v in
+                           zip(expected.start_m, expected.end_m, expected.iri_m_per_km,
+                               strict=True)]
+    assert lines[-1] == f"{'all':>12} {'':>12} {expected.overall_m_per_km:13.5f}"
+
+
+def warnings_of(caplog) -> list[str]:
+    return [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
 
 
 # ---------------------------------------------------------------- modelgen iri
@@ -57,8 +76,15 @@ def test_iri_text_with_start_and_step(tmp_path, capsys):
     code, out, _ = run(capsys, "iri", str(path), "--segment", "20", "--start", "10",
                        "--step", "10")
     assert code == 0
-    rows = [line.split() for line in out.splitlines() if line and line[0] == " "][1:-1]
+    expected = iri_segments(x, np.round(z, 6), 20.0, start=10.0, step=10.0)
+    assert out.splitlines()[0] == (f"# {path}: column 2, 2001 samples, 0 to 500 m; moving "
+                                   "average off, samples integration")
+    assert (expected.moving_average, expected.integration) == (False, "samples")
+    rows = [line.split() for line in out.splitlines()[2:-1]]
     assert len(rows) == 48 and float(rows[0][0]) == 10.0 and float(rows[1][0]) == 20.0
+    assert [(float(a), float(b)) for a, b, _ in rows] == [(10.0 * k, 10.0 * k + 20.0)
+                                                          for k in range(1, 49)]
+    iri_table(out, expected)
 
 
 def test_iri_profile_1_as_published(capsys):
@@ -72,7 +98,14 @@ def test_iri_profile_1_as_published(capsys):
 def test_iri_sparse_profile_warns(tmp_path, capsys, caplog):
     x, z = road(n=801, spacing=0.5)
     code, out, _ = run(capsys, "iri", str(write(tmp_path / "p.txt", x, z)))
-    assert code == 0 and "exceed 0.25 m" in caplog.text and "warning:" in caplog.text
+    assert code == 0
+    assert warnings_of(caplog) == [
+        "modelgen iri: warning: 800 of 800 sample intervals exceed 0.25 m (largest 0.5 m): "
+        "ASTM E1926 assumes profiles sampled at 0.25 m or finer, so short waves are missed and "
+        "the IRI is less accurate"]
+    with pytest.warns(ProfileWarning, match="800 of 800 sample intervals exceed 0.25 m"):
+        expected = iri_segments(x, np.round(z, 6), 100.0)
+    iri_table(out, expected)  # computed all the same
 
 
 def test_iri_column_choice_and_millimetres(tmp_path, capsys, caplog):
@@ -82,12 +115,22 @@ def test_iri_column_choice_and_millimetres(tmp_path, capsys, caplog):
     path = tmp_path / "two.txt"
     path.write_text("\n".join(lines))
     code, _, err = run(capsys, "iri", str(path))
-    assert code == 1 and "3 columns" in err and "--column" in err
+    assert code == 1
+    assert err == (f"modelgen iri: error: {path}: 3 columns; a profile file has two (distance "
+                   "m, elevation m), or choose the elevation column by name or number "
+                   "(--column) among ['left_mm', 'right_mm']\n")
     code, out, _ = run(capsys, "iri", str(path), "--column", "left_mm", "--json")
-    assert code == 0 and "millimetres" in caplog.text and "--units mm" in caplog.text
+    assert code == 0
+    assert warnings_of(caplog) == [
+        f"modelgen iri: warning: {path}: elevations change by a median of more than 0.5 m per "
+        "metre of distance, which looks like millimetres; read with units='mm' (--units mm) if "
+        "so"]
+    # read as metres all the same (the warning only warns): the IRI of the numbers in the file
+    as_metres = iri_segments(x, np.round(1000 * z, 3), 100.0).overall_m_per_km
+    assert json.loads(out)["iri_m_per_km"] == pytest.approx(as_metres, rel=1e-9)
     caplog.clear()
     code, out, _ = run(capsys, "iri", str(path), "--column", "3", "--units", "mm", "--json")
-    assert code == 0 and "millimetres" not in caplog.text
+    assert code == 0 and warnings_of(caplog) == []
     expected = iri_segments(x, np.round(1000 * z, 3) / 1000 + 1e-3, 100.0).overall_m_per_km
     assert json.loads(out)["iri_m_per_km"] == pytest.approx(expected, rel=1e-9)
 
@@ -123,8 +166,10 @@ def test_iri_bad_files_fail_with_one_line(tmp_path, capsys, name):
 
 
 def test_iri_missing_file_and_bad_usage(tmp_path, capsys):
-    code, _, err = run(capsys, "iri", str(tmp_path / "absent.txt"))
-    assert code == 1 and "absent.txt" in err
+    code, out, err = run(capsys, "iri", str(tmp_path / "absent.txt"))
+    assert code == 1 and out == ""
+    assert err == ("modelgen iri: error: [Errno 2] No such file or directory: "
+                   f"{str(tmp_path / 'absent.txt')!r}\n")
     for argv in (["iri"], ["iri", "p.txt", "--segment", "abc"], ["iri", "p.txt", "--units", "km"]):
         with pytest.raises(SystemExit) as exc:
             main(argv)
@@ -135,8 +180,10 @@ def test_iri_missing_file_and_bad_usage(tmp_path, capsys):
 def test_iri_bad_option_values_exit_1(tmp_path, capsys):
     x, z = road()
     path = write(tmp_path / "p.txt", x, z)
-    code, _, err = run(capsys, "iri", str(path), "--segment", "-5")
-    assert code == 1 and "positive" in err
+    code, out, err = run(capsys, "iri", str(path), "--segment", "-5")
+    assert code == 1 and out == ""
+    assert err == "modelgen iri: error: segment length and step must be positive, got -5.0 m, " \
+        "-5.0 m\n"
 
 
 # ---------------------------------------------------------------- modelgen psd
@@ -151,6 +198,29 @@ def iso_road(gd_n0, length=1000.0, dx=0.05, seed=3):
     return np.arange(count) * dx, np.fft.irfft(amp * np.exp(1j * phase) * count / 2, n=count)
 
 
+def psd_of(x, z, bands="po-mo-go"):
+    """What ``modelgen psd`` computes, by the API: the ISO 8608 fit and the band energies."""
+    fit = spectrum.fit_iso8608(spectrum.displacement_psd(x, z))
+    return fit, spectrum.waveband_energies(x, z, bands)
+
+
+def check_psd_json(doc, fit, energies, bands="po-mo-go"):
+    assert doc["gd_n0_m3"] == pytest.approx(fit.gd_n0, rel=1e-12)
+    assert doc["iso8608_class"] == fit.iso_class
+    assert doc["waviness"] == fit.waviness == 2.0
+    assert doc["n0_cycles_per_m"] == 0.1 and doc["fit_band_cycles_per_m"] == list(fit.band)
+    np.testing.assert_allclose([b["centre_cycles_per_m"] for b in doc["octave_bands"]],
+                               fit.octave_centres, rtol=1e-15)
+    np.testing.assert_allclose([b["psd_m3"] for b in doc["octave_bands"]], fit.octave_psd,
+                               rtol=1e-12)
+    assert [(b["name"], b["min_m"], b["max_m"]) for b in doc["wavebands"]] == \
+        list(spectrum.WAVEBANDS[bands])
+    np.testing.assert_allclose([b["energy_m2"] for b in doc["wavebands"]],
+                               list(energies.values()), rtol=1e-12)
+    np.testing.assert_allclose([b["rms_m"] for b in doc["wavebands"]],
+                               np.sqrt(list(energies.values())), rtol=1e-12)
+
+
 def test_psd_json(tmp_path, capsys):
     x, z = iso_road(256e-6)
     path = write(tmp_path / "road.txt", x, z)
@@ -161,8 +231,22 @@ def test_psd_json(tmp_path, capsys):
     assert doc["gd_n0_m3"] == pytest.approx(256e-6, rel=0.15)
     assert [b["name"] for b in doc["wavebands"]] == ["PO", "MO", "GO"]
     assert len(doc["octave_bands"]) == 9
+    check_psd_json(doc, *psd_of(x, np.round(z, 6)))
     code, out, _ = run(capsys, "psd", str(path), "--bands", "lcpc")
-    assert code == 0 and "class C" in out and "13" in out
+    assert code == 0
+    fit, energies = psd_of(x, np.round(z, 6), "lcpc")
+    lines = out.splitlines()
+    assert lines[0] == f"# {path}: column 2, 20000 samples at 0.05 m"
+    assert lines[1] == (f"ISO 8608: Gd(n0 = 0.1 cycles/m) = {fit.gd_n0 * 1e6:.4g}e-6 m^3, "
+                        "w = 2, class C")
+    assert lines[3:12] == [f"{c:27.4f} {g:12.4g}"
+                           for c, g in zip(fit.octave_centres, fit.octave_psd, strict=True)]
+    # the LCPC preset: 1-3.3-13-40 m
+    assert [line.split()[:3] for line in lines[13:]] == [["PO", "1", "3.3"], ["MO", "3.3", "13"],
+                                                         ["GO", "13", "40"]]
+    assert lines[13:] == [f"{k:>6} {a:7.3g} {b:7.3g} {energies[k]:12.4g} "
+                          f"{1e3 * energies[k] ** 0.5:9.4g}"
+                          for k, a, b in spectrum.WAVEBANDS["lcpc"]]
 
 
 def test_psd_irregular_profile_is_resampled_with_a_warning(tmp_path, capsys, caplog):
@@ -170,8 +254,12 @@ def test_psd_irregular_profile_is_resampled_with_a_warning(tmp_path, capsys, cap
     keep = np.sort(np.random.default_rng(1).choice(x.size, x.size // 2, replace=False))
     path = write(tmp_path / "irregular.txt", x[keep], z[keep])
     code, out, _ = run(capsys, "psd", str(path), "--json")
-    assert code == 0 and "interpolated linearly" in caplog.text
-    assert json.loads(out)["iso8608_class"] in "AB"  # sparse interpolation loses short waves
+    assert code == 0
+    assert warnings_of(caplog) == [f"modelgen psd: warning: {path}: irregular sampling, "
+                                   "interpolated linearly at the mean spacing 0.1 m"]
+    doc = json.loads(out)
+    assert doc["iso8608_class"] in ("A", "B")  # sparse interpolation loses short waves
+    check_psd_json(doc, *psd_of(*spectrum.resample_regular(x[keep], np.round(z[keep], 6))))
 
 
 # ---------------------------------------------------------------- the reader
@@ -204,7 +292,7 @@ def test_reader_byte_order_mark_mixed_delimiters_and_dispatch(tmp_path, monkeypa
     path.write_text("\ufeffdistance elevation\n0,1.0\n0.25,1.01\n", encoding="utf-8")
     profile = read_profile(path)  # BOM stripped, header by whitespace, data by commas
     assert profile.name == "elevation" and profile.elevation.tolist() == [1.0, 1.01]
-    from modelgen import profile_text
+    from modelgen.io import profile_text
 
     fake = profile_text.Profile(np.array([0.0, 1.0]), np.array([0.0, 0.0]), "left", "x.erd")
     monkeypatch.setitem(profile_text.READERS, ".erd", lambda p, column: fake)

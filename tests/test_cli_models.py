@@ -12,10 +12,13 @@ import numpy as np
 import pytest
 
 from modelgen.cli import main
-from modelgen.model import load_model
-from modelgen.vehicles import VEHICLES
+from modelgen.model.library import VEHICLES
+from modelgen.model.vehicle import load_model
 
-ROOT = Path(__file__).resolve().parents[1]
+
+def _passenger_toml() -> Path:
+    """The quarter car's shipped ``passenger`` parameter file."""
+    return Path(load_model("quarter_car").load_parameters("passenger").path)
 
 
 def _json(capsys, argv: list[str]) -> dict:
@@ -78,7 +81,7 @@ def test_model_json_with_named_set(capsys):
 
 
 def test_model_json_with_parameter_file(capsys, tmp_path):
-    source = ROOT / "modelgen/vehicles/params/quarter_car/passenger.toml"
+    source = _passenger_toml()
     path = tmp_path / "stiff.toml"
     path.write_text(source.read_text(encoding="utf-8").replace("25000.0", "30000.0"),
                     encoding="utf-8")
@@ -118,7 +121,7 @@ def test_unknown_parameter_set_exits_1(capsys):
 
 def test_bad_parameter_file_exits_1_naming_file_and_key(capsys, tmp_path):
     path = tmp_path / "bad.toml"
-    source = ROOT / "modelgen/vehicles/params/quarter_car/passenger.toml"
+    source = _passenger_toml()
     path.write_text(source.read_text(encoding="utf-8").replace('unit = "N/m"', 'unit = "N/mm"'),
                     encoding="utf-8")
     assert main(["model", "quarter_car", "--params", str(path)]) == 1
@@ -163,7 +166,8 @@ def test_console_script_exit_codes():
     bad_name = subprocess.run([*_console_script(), "model", "bicycle"], capture_output=True,
                               text=True, timeout=120, check=False)
     assert bad_name.returncode == 1
-    assert len(bad_name.stderr.strip().splitlines()) == 1 and "full_car" in bad_name.stderr
+    assert len(bad_name.stderr.strip().splitlines()) == 1
+    assert all(name in bad_name.stderr for name in VEHICLES)
     bad_usage = subprocess.run([*_console_script(), "model"], capture_output=True, text=True,
                                timeout=120, check=False)
     assert bad_usage.returncode == 2

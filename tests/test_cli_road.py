@@ -142,8 +142,8 @@ def test_existing_file_is_kept_without_force(tmp_path, capsys):
 
 
 def test_help_and_real_exit_codes(tmp_path):
-    # Through the installed entry point's module, as a user runs it.
-    cmd = [sys.executable, "-m", "modelgen.cli"]
+    # Through the package's entry module (``python -m modelgen``), as a user runs it.
+    cmd = [sys.executable, "-m", "modelgen"]
     help_text = subprocess.run([*cmd, "road", "--help"], capture_output=True, text=True,
                                check=True).stdout
     for option in ("--class", "--length", "--dx", "--seed", "--track-width", "--level",

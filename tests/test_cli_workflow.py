@@ -28,10 +28,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from modelgen import __version__
 from modelgen.cli import build_parser, main
+from modelgen.estimation.observer import Observer
 from modelgen.io.csv import read_measurement_csv
 from modelgen.io.erd import read_erd
+from modelgen.io.metadata import decode_metadata
 from modelgen.metrics.spectrum import bandpass
+from modelgen.model.library import VEHICLES
+from modelgen.model.vehicle import load_model
+from modelgen.observers.layout import observer_layout
+from modelgen.world.measurement_files import load_measurement
 
 BAND_M = (0.5, 50.0)  # shortest, longest wavelength kept [m]
 SKIP_M = 10.0  # start-up transient excluded [m]
@@ -55,7 +62,7 @@ def model_json(capsys, caplog, vehicle):
 
 
 def expected_estimate_columns(model):
-    """The documented estimate CSV header (docs/cli.md, modelgen.io.drives)."""
+    """The documented estimate CSV header (docs/cli.md, modelgen.estimation.estimate_files)."""
     inputs, coords = model["inputs"], model["coordinates"]
     units = model["coordinate_units"]
     return (["time_s", "distance_m"] + [f"road_{i}_m" for i in inputs]
@@ -186,13 +193,13 @@ def test_road_file(tmp_path, capsys, caplog):
     assert corr > 0.9, corr
 
 
-def test_chunked_run_with_progress_bar_is_bit_identical(drive, monkeypatch):
-    """On a terminal, long runs go in chunks behind a tqdm bar; the result must not change."""
+def test_chunked_run_with_progress_bar_is_bit_identical(drive, tmp_path, monkeypatch):
+    """On a terminal, long runs go in chunks behind a tqdm bar (the estimate command passes a
+    progress callback to ``Observer.run``); the result must not change."""
     import io
 
-    from modelgen.commands import estimate as command
-    from modelgen.core import Observer
-    from modelgen.io.drives import load_measurement
+    from modelgen.cli import estimate as command
+    from modelgen.estimation import observer as observer_module
 
     class Terminal(io.StringIO):
         def isatty(self):
@@ -201,19 +208,121 @@ def test_chunked_run_with_progress_bar_is_bit_identical(drive, monkeypatch):
     meas = load_measurement(drive / "m.csv")
     obs = Observer("quarter_car", "sta", "implicit")
     whole = obs.run(meas)
+    monkeypatch.setattr(observer_module, "PROGRESS_CHUNK", 4000)  # 15001 samples: 4 chunks
     terminal = Terminal()
-    monkeypatch.setattr(command, "CHUNK", 4000)  # 15001 samples: 4 chunks
     monkeypatch.setattr(sys, "stderr", terminal)
-    chunked = command.run_with_progress(obs, meas)
+    bar = command._progress(len(meas), quiet=False)
+    assert bar is not None
+    done = []
+    chunked = obs.run(meas, progress=lambda n: (done.append(n), bar(n)))
+    assert done == [4000, 8000, 12000, 15001]
     assert "15001/15001" in terminal.getvalue()  # the bar ran to the end
+    # the command itself: a bar on a terminal, the same file as the unchunked run
+    terminal = Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    assert main(["estimate", str(drive / "m.csv"), "--out", str(tmp_path / "bar.csv")]) == 0
+    assert "15001/15001" in terminal.getvalue()
     quiet = Terminal()
     monkeypatch.setattr(sys, "stderr", quiet)
-    command.run_with_progress(obs, meas, quiet=True)
+    assert command._progress(len(meas), quiet=True) is None
+    assert main(["-q", "estimate", str(drive / "m.csv"), "--out",
+                 str(tmp_path / "quiet.csv")]) == 0
     assert quiet.getvalue() == ""
     monkeypatch.undo()
     for name in ("states", "u", "zeta", "q_hat", "qd_hat"):
         np.testing.assert_array_equal(getattr(chunked, name), getattr(whole, name),
                                       err_msg=name)
+    unchunked = read_measurement_csv(drive / "e.csv")
+    for out in ("bar.csv", "quiet.csv"):
+        table = read_measurement_csv(tmp_path / out)
+        assert list(table.columns) == list(unchunked.columns)
+        for name in unchunked.columns:
+            np.testing.assert_array_equal(table.columns[name], unchunked.columns[name],
+                                          err_msg=(out, name))
+
+
+def erd_metadata(path):
+    """The typed ``MODELGEN key: value`` header lines of an estimate ERD."""
+    pairs = (line.removeprefix("MODELGEN ").split(": ", 1) for line in read_erd(path).header_lines
+             if line.startswith("MODELGEN "))
+    return decode_metadata(dict(pairs))
+
+
+def test_estimate_files_record_the_provenance(drive):
+    """Every estimate file's header holds what reproduces it: the parameter set and its values,
+    the gains and their design (dt, speed), the generator and the layout hash."""
+    model = load_model("quarter_car")
+    params = model.load_parameters("passenger")  # the quarter-car scenario's set
+    meas = load_measurement(drive / "m.csv")
+    design = Observer(model, "sta", "implicit", "auto", "passenger").design(
+        meas.dt, float(np.mean(meas.speed)))
+    headers = {name: decode_metadata(read_measurement_csv(drive / name).metadata)
+               for name in ("e.csv", "e_mf4.csv")}
+    headers["e.erd"] = erd_metadata(drive / "e.erd")
+    for name, meta in headers.items():
+        assert meta["params"] == "passenger", name
+        assert meta["params_file"] == str(params.path), name
+        assert meta["param_values"] == dict(params.values), name
+        assert meta["design"] == design, name
+        assert set(meta["design"]["gains"]) == set(observer_layout(model, "sta").parameters[
+            observer_layout(model, "sta").n_vehicle_parameters:]), name
+        assert meta["design"]["dt"] == pytest.approx(0.001, rel=1e-12), name
+        assert meta["design"]["speed_mps"] == pytest.approx(72 / 3.6, rel=1e-12), name
+        assert meta["generator"] == f"modelgen {__version__}", name
+        assert meta["layout_hash"] == observer_layout(model, "sta").layout_hash(), name
+        assert meta["core"] == "quarter_car/sta/implicit/f64", name
+
+
+def test_estimate_uses_the_parameter_set_the_file_names(tmp_path, capsys, caplog):
+    """A drive simulated with ``--params golden`` is estimated with golden (not the vehicle's
+    default set), and the estimate's header says so."""
+    model = load_model("quarter_car")
+    golden = model.load_parameters("golden")
+    assert model.default_parameter_set() != "golden"  # else this would test nothing
+    m = tmp_path / "m.csv"
+    code, _, err = cli(capsys, caplog, "simulate", "--scenario", "quarter-car", "--params",
+                       "golden", "--length", "100", "--out", m)
+    assert code == 0, err
+    meas = decode_metadata(read_measurement_csv(m).metadata)
+    assert meas["params"] == "golden" and meas["param_values"] == dict(golden.values)
+    code, _, err = cli(capsys, caplog, "estimate", m, "--out", tmp_path / "e.csv")
+    assert code == 0, err
+    assert f"parameters: golden ({golden.path}), as the measurement file names" in err
+    est = read_measurement_csv(tmp_path / "e.csv")
+    meta = decode_metadata(est.metadata)
+    assert meta["params"] == "golden" and meta["params_file"] == str(golden.path)
+    assert meta["param_values"] == dict(golden.values)
+    # the same bits as naming golden explicitly, not those of the default set
+    for which in ("golden", model.default_parameter_set()):
+        code, _, err = cli(capsys, caplog, "estimate", m, "--params", which,
+                           "--out", tmp_path / f"e_{which}.csv")
+        assert code == 0, err
+    explicit = read_measurement_csv(tmp_path / "e_golden.csv").columns
+    default = read_measurement_csv(
+        tmp_path / f"e_{model.default_parameter_set()}.csv").columns
+    for name in est.columns:
+        np.testing.assert_array_equal(est.columns[name], explicit[name], err_msg=name)
+    assert not np.array_equal(est.columns["zeta_wheel_N"], default["zeta_wheel_N"])
+
+
+def test_parameter_set_the_file_names_must_exist(bad_dir, capsys, caplog):
+    """A header naming a parameter set that cannot be found is refused (exit 1, one line), not
+    replaced by the vehicle's default."""
+    text = (bad_dir / "m.csv").read_text(encoding="utf-8")
+    lines = text.splitlines(keepends=True)
+    k = next(i for i, line in enumerate(lines) if not line.startswith("#"))
+    head = [("# params: sporty\n" if line.startswith("# params: ") else
+             f"# params_file: {bad_dir / 'elsewhere' / 'sporty.toml'}\n"
+             if line.startswith("# params_file: ") else line) for line in lines[:k]]
+    assert "# params: sporty\n" in head and any("sporty.toml" in line for line in head)
+    (bad_dir / "sporty.csv").write_text("".join(head + lines[k:]), encoding="utf-8")
+    before = listing(bad_dir)
+    code, _, lines = cli(capsys, caplog, "estimate", bad_dir / "sporty.csv",
+                         "--out", bad_dir / "e.csv")
+    sets = ", ".join(load_model("quarter_car").parameter_sets())
+    assert_one_line_error(code, lines, "sporty.csv", "parameter set 'sporty'",
+                          "not found for quarter_car", "--params", f"sets: {sets}")
+    assert listing(bad_dir) == before
 
 
 # ---------------------------------------------------------------- bad input: exit 1
@@ -307,7 +416,8 @@ def test_unknown_vehicle(bad_dir, capsys, caplog, argv):
     argv = [{"OUT": bad_dir / "out.csv", "MEAS": bad_dir / "m.csv"}.get(a, a) for a in argv]
     before = listing(bad_dir)
     code, _, lines = cli(capsys, caplog, *argv)
-    assert_one_line_error(code, lines, "unknown vehicle 'no_such_car'", "valid: quarter_car")
+    assert_one_line_error(code, lines, "unknown vehicle 'no_such_car'",
+                          f"valid: {', '.join(VEHICLES)}")
     assert listing(bad_dir) == before
 
 
@@ -488,7 +598,10 @@ def test_console_script_quiet_workflow(tmp_path):
     # without --quiet: progress messages on stderr, nothing on stdout; no third-party chatter
     r = run("estimate", "m.mf4", "--out", "e2.csv")
     assert r.returncode == 0 and r.stdout == ""
-    assert r.stderr.splitlines() == ["wrote e2.csv: sta-implicit on 5001 samples"]
+    passenger = load_model("quarter_car").load_parameters("passenger")  # the scenario's set
+    assert r.stderr.splitlines() == [
+        f"parameters: passenger ({passenger.path}), as the measurement file names",
+        "wrote e2.csv: sta-implicit on 5001 samples"]
     # an MDF4 measurement without the wheel channel: one line, naming file and channel
     from modelgen.io.mdf import read_measurement_mdf, write_measurement_mdf
 
@@ -532,3 +645,36 @@ def test_float_variant_from_the_command_line(tmp_path):
     # float32 carries ~7 digits: on a road of ~1 cm the two runs differ by well under 0.01 mm
     # rms (sta implicit follows the double run sample by sample; see tests/test_extension.py).
     assert 0 < np.sqrt(np.mean((f32 - f64) ** 2)) < 1e-5
+
+
+def test_baked_variant_from_the_command_line(tmp_path, capsys, caplog):
+    """``--baked`` runs the variant with the default parameter set compiled in (what
+    ``--precision fixed`` was): the same road as the parametric double run to rounding of the
+    folded constants; a drive made with another set is refused; ``fixed`` is no precision."""
+    model = load_model("quarter_car")
+    meas = tmp_path / "m.csv"
+    assert main(["simulate", "--scenario", "quarter-car", "--length", "100", "--out",
+                 str(meas)]) == 0
+    assert decode_metadata(read_measurement_csv(meas).metadata)["params"] == \
+        model.default_parameter_set()
+    for name, extra in (("f64", []), ("baked", ["--baked"])):
+        assert main(["estimate", str(meas), *extra, "--out", str(tmp_path / f"{name}.csv")]) == 0
+    baked = read_measurement_csv(tmp_path / "baked.csv")
+    f64 = read_measurement_csv(tmp_path / "f64.csv").columns["road_wheel_m"]
+    meta = decode_metadata(baked.metadata)
+    assert meta["baked"] is True and meta["precision"] == "f64"
+    assert meta["core"] == "quarter_car/sta/implicit/f64-baked"
+    # constant folding changes the last bits only (measured 2e-17 m on a road of ~1 cm)
+    np.testing.assert_allclose(baked.columns["road_wheel_m"], f64, rtol=0, atol=1e-12)
+    golden = tmp_path / "golden.csv"
+    assert main(["simulate", "--scenario", "quarter-car", "--params", "golden", "--length", "50",
+                 "--out", str(golden)]) == 0
+    before = listing(tmp_path)
+    code, _, lines = cli(capsys, caplog, "estimate", golden, "--baked",
+                         "--out", tmp_path / "e.csv")
+    assert_one_line_error(code, lines, "baked", f"{model.default_parameter_set()!r}", "'golden'")
+    assert listing(tmp_path) == before
+    with pytest.raises(SystemExit) as info:
+        main(["estimate", str(meas), "--precision", "fixed", "--out", str(tmp_path / "x.csv")])
+    assert info.value.code == 2
+    assert listing(tmp_path) == before

@@ -1,5 +1,5 @@
-"""Code generation (modelgen.codegen): staleness, determinism, banners, headers, the split of
-each step function into setup and fast, and the float conversion.
+"""Code generation (modelgen.codegen.render, modelgen.codegen.tree): staleness, determinism,
+banners, headers, the split of each step function into setup and fast, and the float conversion.
 
 The whole tree is rendered once in this process (about 10 s) and ``modelgen generate --check``
 runs once as a separate process on the checkout; the failure cases use a temporary copy of the
@@ -19,11 +19,13 @@ import numpy as np
 import pytest
 import sympy
 
-from modelgen import __version__, _core, codegen
+from modelgen import __version__, _core
 from modelgen.cli import main
+from modelgen.codegen import render, sources, tree
 from modelgen.errors import SpecError
-from modelgen.layout import observer_layout
-from modelgen.model import load_model
+from modelgen.model.library import VEHICLES
+from modelgen.model.vehicle import load_model
+from modelgen.observers.layout import observer_layout
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
@@ -31,7 +33,12 @@ GENERATED = ROOT / "generated"
 
 @pytest.fixture(scope="module")
 def rendered():
-    return codegen.render()
+    return tree.render_tree()
+
+
+def all_targets():
+    """Every generated step function of the tree, in the registry's order."""
+    return [t for vehicle in VEHICLES for t in render.targets(vehicle)]
 
 
 @pytest.fixture
@@ -58,12 +65,12 @@ def test_generate_check_passes_on_the_checkout():
 
 
 def test_in_process_rendering_equals_the_checkout(rendered):
-    problems = codegen.check(GENERATED, rendered)
+    problems = tree.check(GENERATED, rendered)
     assert problems == [], "\n".join(problems[:5])
 
 
 def test_check_reports_stale_missing_and_extra_files(damaged, rendered):
-    problems = codegen.check(damaged, rendered)
+    problems = tree.check(damaged, rendered)
     kinds = sorted(p.split("\n")[0] for p in problems)
     assert kinds == ["extra: full_car/stray.c",
                      "missing: half_tractor/half_tractor_hosm_explicit.h",
@@ -73,7 +80,7 @@ def test_check_reports_stale_missing_and_extra_files(damaged, rendered):
 
 
 def test_cli_check_exits_1_with_a_summary(damaged, rendered, monkeypatch, capsys):
-    monkeypatch.setattr(codegen, "render", lambda vehicles=None: rendered)
+    monkeypatch.setattr(tree, "render_tree", lambda vehicles=VEHICLES: rendered)
     assert main(["generate", "--check", "--out", str(damaged)]) == 1
     err = capsys.readouterr().err
     assert "3 generated file(s) differ from the generator; run `modelgen generate`" in err
@@ -84,13 +91,13 @@ def test_cli_check_exits_1_with_a_summary(damaged, rendered, monkeypatch, capsys
 
 
 def test_write_repairs_the_tree(damaged, rendered):
-    codegen.write(damaged, rendered)
-    assert codegen.check(damaged, rendered) == []
+    tree.write(damaged, rendered)
+    assert tree.check(damaged, rendered) == []
     assert not (damaged / "full_car" / "stray.c").exists()
 
 
 def test_rendering_is_deterministic(rendered):
-    first, second = codegen.render(("quarter_car",)), codegen.render(("quarter_car",))
+    first, second = tree.render_tree(("quarter_car",)), tree.render_tree(("quarter_car",))
     assert first == second
     for path, text in first.items():  # the vehicle's files do not depend on the others
         if path.startswith("quarter_car/"):
@@ -98,10 +105,10 @@ def test_rendering_is_deterministic(rendered):
 
 
 def test_generation_is_pinned_to_the_casadi_and_sympy_versions(monkeypatch):
-    assert codegen._versions() == codegen.PINNED
+    assert render.versions() == sources.PINNED
     monkeypatch.setattr(casadi, "__version__", "3.6.0")
     with pytest.raises(SpecError, match=r"pinned to .*casadi.*3\.8\.2.*found.*3\.6\.0"):
-        codegen._versions()
+        render.versions()
 
 
 # ------------------------------------------------------------------ banners and headers
@@ -113,8 +120,7 @@ BANNER = re.compile(
 
 
 def test_every_generated_file_starts_with_the_banner(rendered):
-    digests = {v: codegen.inputs_hash(v) for v in
-               ("quarter_car", "half_tractor", "full_car", "full_car_7dof")}
+    digests = {v: sources.inputs_hash(load_model(v)) for v in VEHICLES}
     for path, text in rendered.items():
         match = BANNER.match(text)
         assert match, f"{path} does not start with the banner:\n{text[:400]}"
@@ -131,12 +137,12 @@ def _macros(header: str) -> dict[str, str]:
 
 def test_headers_carry_the_layout_as_index_macros(rendered):
     names = set(_core.names())
-    for t in codegen.targets():
+    for t in all_targets():
         header = rendered[f"{t.vehicle}/{t.stem}.h"]
         layout = observer_layout(load_model(t.vehicle), t.method)
         P = t.symbol.upper()
         macros = _macros(header)
-        params = layout.parameters[layout.n_vehicle_parameters:] if t.variant == "fixed" \
+        params = layout.parameters[layout.n_vehicle_parameters:] if t.baked \
             else layout.parameters
         outputs = [n for _, group in layout.outputs for n in group]
         info = _core.info(t.registry_name)
@@ -160,28 +166,28 @@ def test_headers_carry_the_layout_as_index_macros(rendered):
 
 def test_registry_lists_every_target_once(rendered):
     registry = rendered["registry.c"]
-    expected = [t.registry_name for t in codegen.targets()]
+    expected = [t.registry_name for t in all_targets()]
     assert _core.names() == expected
     for name in expected:
         assert registry.count(f'"{name}"') == 1, name
 
 
 # ------------------------------------------------------------------ the parametric split
-@pytest.mark.parametrize(("vehicle", "method", "scheme", "fixed"), [
+@pytest.mark.parametrize(("vehicle", "method", "scheme", "baked"), [
     ("full_car", "sta", "implicit", False), ("quarter_car", "hosm-model", "implicit", False),
     ("half_tractor", "smo1", "explicit", True), ("full_car_7dof", "hosm", "explicit", False),
 ])
-def test_setup_then_fast_equals_the_step_bit_for_bit(vehicle, method, scheme, fixed):
-    from modelgen.core import Observer
-    from modelgen.observers.step import step_function
+def test_setup_then_fast_equals_the_step_bit_for_bit(vehicle, method, scheme, baked):
+    from modelgen.codegen.observers.step import step_function
+    from modelgen.estimation.observer import Observer
 
     model = load_model(vehicle)
-    f = step_function(vehicle, method, scheme, model.parameter_vector() if fixed else None)
-    setup, fast = codegen.split_parametric(f)
+    f = step_function(vehicle, method, scheme, model.parameter_vector() if baked else None)
+    setup, fast = render.split_parametric(f)
     assert fast.name_in() == ["x", "y", "c"] and setup.name_in() == ["p", "dt"]
     assert fast.n_instructions() < f.n_instructions()
-    ob = Observer(vehicle, method, scheme, precision="fixed" if fixed else "f64")
-    p = ob.parameter_vector(1e-3, 20.0)
+    ob = Observer(vehicle, method, scheme, baked=baked)
+    p = ob.parameter_vector(ob.design(1e-3, 20.0)["gains"], 20.0)
     rng = np.random.default_rng(5)
     for _ in range(20):
         x = rng.normal(0.0, 1e-2, f.size1_in(0))
@@ -197,7 +203,7 @@ def test_setup_then_fast_equals_the_step_bit_for_bit(vehicle, method, scheme, fi
 def test_floatize_maps_functions_and_literals():
     source = ("a=sqrt(x)*2.5000000000000000e-01+1.;b=casadi_fabs(a01)/fmax(x,3.);"
               "c=pow(w,.5)+exp(-1.e+02*t)+arg[2][10];")
-    assert codegen._floatize(source) == (
+    assert render.floatize(source) == (
         "a=sqrtf(x)*2.5000000000000000e-01f+1.f;b=casadi_fabs(a01)/fmaxf(x,3.f);"
         "c=powf(w,.5f)+expf(-1.e+02f*t)+arg[2][10];")
 
@@ -206,6 +212,6 @@ def test_quiet_unused_marks_the_casadi_arguments_used():
     source = ("\nstatic int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
               "casadi_real* w, int mem) {\n  return 0;\n}\n"
               "void mg_x_release(int mem) {\n}\n")
-    out = codegen._quiet_unused(source)
+    out = render.quiet_unused(source)
     assert "{\n  (void)arg; (void)res; (void)iw; (void)w; (void)mem;\n  return 0;" in out
     assert "void mg_x_release(int mem) {\n  (void)mem;\n}" in out

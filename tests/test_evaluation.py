@@ -1,4 +1,5 @@
-"""The accuracy metrics (modelgen.evaluation) against hand-built profiles with known answers.
+"""The accuracy metrics (modelgen.analysis.evaluation) against hand-built profiles with known
+answers.
 
 Independent references: errors made of sinusoids whose band-passed RMS follows from the
 Butterworth magnitude response (scipy.signal.sosfreqz), energy ratios of scaled profiles
@@ -9,15 +10,16 @@ simulation is needed.
 
 from __future__ import annotations
 
+import json
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from scipy import signal
 
+from modelgen.analysis.evaluation import Accuracy, accuracy, plate_height, summarize
 from modelgen.errors import DataError, SpecError
-from modelgen.evaluation import Accuracy, accuracy, plate_height, summarize
-from modelgen.obstacles import Plate
+from modelgen.world.obstacles import Plate
 
 V, DT, LENGTH = 20.0, 1e-3, 400.0
 WHEEL = [("wheel", "left", 0.0)]
@@ -162,6 +164,20 @@ def test_as_dict_and_summary(road):
     d = res.as_dict()
     assert set(d) == {"rms_mm", "corr", "band_db", "plates_err_mm", "per_wheel"}
     assert set(d["per_wheel"]["wheel"]) == {"rms_mm", "corr", "band_db", "plates_err_mm"}
+    # The plain form carries the metrics' values, and survives JSON.
+    assert json.loads(json.dumps(d)) == d
+    assert (d["rms_mm"], d["corr"], d["band_db"], d["plates_err_mm"]) == (
+        res.rms_mm, res.corr, res.band_db, res.plates_err_mm)
+    wheel = res.per_wheel["wheel"]
+    assert d["per_wheel"]["wheel"] == {"rms_mm": wheel.rms_mm, "corr": wheel.corr,
+                                       "band_db": wheel.band_db,
+                                       "plates_err_mm": wheel.plates_err_mm}
+    # One wheel: the vehicle-level figures are that wheel's.
+    assert Accuracy(wheel.rms_mm, wheel.corr, wheel.band_db, wheel.plates_err_mm,
+                    res.per_wheel) == res
     text = summarize({"perfect": res, "broken": "diverged: residual"})
-    assert "perfect" in text and "diverged: residual" in text and "PO_dB" in text
-    assert isinstance(res, Accuracy)
+    header, perfect, broken = text.splitlines()
+    assert header.split() == ["estimator", "rms_mm", "corr", "PO_dB", "MO_dB", "GO_dB",
+                              "plates_err_mm"]
+    assert perfect.split() == ["perfect", "0.000", "1.0000", "0.00", "0.00", "0.00", "-"]
+    assert broken.split(maxsplit=1) == ["broken", "diverged: residual"]

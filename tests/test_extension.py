@@ -1,14 +1,16 @@
-"""The compiled extension ``modelgen._core`` and the :class:`~modelgen.core.Observer` over it.
+"""The compiled extension ``modelgen._core`` and the
+:class:`~modelgen.estimation.observer.Observer` over it.
 
 * The CasADi step function, evaluated by CasADi's own virtual machine (``mapaccum`` over the
   samples), equals the compiled core BIT FOR BIT (measured: identical, every variant): the
   generated C performs CasADi's operations in CasADi's order, and the extension's split of the
   step into ``setup(p, dt)`` once and ``fast(x, y, c)`` per sample changes no operation.
-* Chunked runs continuing from ``X[-1]`` equal one long run bit for bit (f64, f32 and fixed).
+* Chunked runs continuing from ``X[-1]`` equal one long run bit for bit (f64, f32 and
+  f64-baked).
 * float32 against float64, over a scenario (measured figures in the tests' docstrings).
 * Argument validation: every bad argument raises TypeError or ValueError naming it, and the
   interpreter survives a battery of them (checked in a subprocess too).
-* The compiled linear model equals the SymPy one to 1e-14.
+* The compiled model (linear model, static loads, geometry) equals the SymPy one to 1e-14.
 * Observer raises SpecError, DataError and DivergenceError with messages naming what is wrong.
 """
 
@@ -25,13 +27,16 @@ import pytest
 
 import modelgen
 from modelgen import _core
-from modelgen.core import Observer
 from modelgen.errors import DataError, DivergenceError, SpecError
-from modelgen.model import load_model
+from modelgen.estimation.observer import Observer
+from modelgen.model.flat import model_output_length, split_model_output
+from modelgen.model.library import VEHICLES
+from modelgen.model.vehicle import load_model
 
-VEHICLES = ("quarter_car", "half_tractor", "full_car", "full_car_7dof")
 METHODS = ("smo1", "sta", "hosm", "hosm-model")
 SCHEMES = ("explicit", "implicit")
+#: The generated variants, as the registry names them: double, float, double baked.
+VARIANTS = ("f64", "f32", "f64-baked")
 CASES = [(v, m, s) for v in VEHICLES for m in METHODS for s in SCHEMES]
 # Shortened benchmark scenarios (seed 1): lcpc-plates to 450 m keeps the 10 mm plate at 400 m.
 SCENARIOS = {"quarter_car": ("quarter-car", 200.0), "half_tractor": ("tractor-roll", 200.0),
@@ -40,18 +45,29 @@ EPS32 = float(np.finfo(np.float32).eps)  # 1.19e-7
 
 
 @cache
-def observer(vehicle, method, scheme, precision="f64"):
-    return Observer(vehicle, method, scheme, precision=precision)
+def observer(vehicle, method, scheme, variant="f64"):
+    """The Observer of a registry variant: ``f64``, ``f32`` or ``f64-baked``."""
+    return Observer(vehicle, method, scheme, precision=variant.removesuffix("-baked"),
+                    baked=variant.endswith("-baked"))
+
+
+def variant_of(ob):
+    return f"{ob.precision}-baked" if ob.baked else ob.precision
+
+
+def gain_vector(ob, dt, speed):
+    """The flat p of ``ob`` with the automatic gains designed for dt and speed."""
+    return ob.parameter_vector(ob.design(dt, speed)["gains"], speed)
 
 
 @cache
-def _parameters(vehicle, method, scheme, precision, dt, speed):
-    return observer(vehicle, method, scheme, precision).parameter_vector(dt, speed)
+def _parameters(vehicle, method, scheme, variant, dt, speed):
+    return gain_vector(observer(vehicle, method, scheme, variant), dt, speed)
 
 
 def parameters(ob, dt, speed):
-    """ob.parameter_vector(dt, speed), memoized (the automatic gain design takes 0.2 s)."""
-    p = _parameters(ob.model.name, ob.method, ob.scheme, ob.precision, dt, speed)
+    """gain_vector(ob, dt, speed), memoized (the automatic gain design takes 0.2 s)."""
+    p = _parameters(ob.model.name, ob.method, ob.scheme, variant_of(ob), dt, speed)
     return p.copy()
 
 
@@ -79,17 +95,17 @@ def coordinates(measurements):
 @pytest.mark.parametrize(("vehicle", "method", "scheme"), CASES)
 def test_casadi_function_equals_core_bit_for_bit(vehicle, method, scheme, coordinates):
     """``step_function`` mapped over 2000 scenario samples by CasADi == the core, both the f64
-    variant and the fixed one (default parameters folded in by CasADi)."""
-    from modelgen.observers.step import step_function
+    variant and the baked one (default parameters folded in by CasADi)."""
+    from modelgen.codegen.observers.step import step_function
 
     Y, dt, speed = coordinates[vehicle]
     Y = Y[:2000]
     N = len(Y)
-    for precision in ("f64", "fixed"):
-        ob = observer(vehicle, method, scheme, precision)
+    for variant in ("f64", "f64-baked"):
+        ob = observer(vehicle, method, scheme, variant)
         p = parameters(ob, dt, speed)
-        fixed = load_model(vehicle).parameter_vector() if precision == "fixed" else None
-        f = step_function(vehicle, method, scheme, fixed)
+        baked = load_model(vehicle).parameter_vector() if ob.baked else None
+        f = step_function(vehicle, method, scheme, baked)
         x0 = ob.initial_state(Y[0])
         X_ca, OUT_ca = f.mapaccum("run", N)(x0, Y.T, np.tile(p[:, None], (1, N)),
                                             np.full((1, N), dt))
@@ -99,14 +115,14 @@ def test_casadi_function_equals_core_bit_for_bit(vehicle, method, scheme, coordi
 
 
 # ------------------------------------------------------------------ chunked runs
-@pytest.mark.parametrize("precision", ["f64", "f32", "fixed"])
-def test_chunked_runs_equal_one_run(precision, coordinates):
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_chunked_runs_equal_one_run(variant, coordinates):
     """Split at several points (chunks of 1 sample included), each chunk continuing from the
     previous chunk's last state: identical to one call, for every observer and vehicle."""
     for vehicle, method, scheme in CASES:
         Y, dt, speed = coordinates[vehicle]
         Y = Y[:3000]
-        ob = observer(vehicle, method, scheme, precision)
+        ob = observer(vehicle, method, scheme, variant)
         p = parameters(ob, dt, speed)
         x0 = ob.initial_state(Y[0])
         X, OUT = ob.run_arrays(Y, p, dt, x0)
@@ -162,7 +178,7 @@ def test_float_follows_double(vehicle, method, scheme, measurements, coordinates
 def test_float_as_accurate_as_double(vehicle, method, scheme, measurements, coordinates):
     """Every variant: the f32 road estimate's rms error against the simulated truth is within 5%
     of the f64 one's. The HOSM implicit variants and explicit smo1 do not FOLLOW f64 sample by
-    sample (their maps amplify last-bit differences, tests/test_core_vs_reference.py: measured
+    sample (their maps amplify last-bit differences, tests/test_core_vs_oracle.py: measured
     0.6-1.3 mm rms apart for HOSM, and explicit smo1 chatters over 58-65 mm) but are as accurate:
     measured ratio of the errors 0.995-1.017."""
     m = measurements[vehicle]
@@ -187,7 +203,7 @@ def good():
     ob = observer("quarter_car", "sta", "implicit")
     N = 5
     return {"name": NAME, "x0": np.zeros(info["nx"]), "Y": np.zeros((N, info["ny"])),
-            "p": ob.parameter_vector(1e-3, 20.0), "dt": 1e-3,
+            "p": gain_vector(ob, 1e-3, 20.0), "dt": 1e-3,
             "X": np.empty((N, info["nx"])), "OUT": np.empty((N, info["nout"]))}
 
 
@@ -203,7 +219,10 @@ def test_good_arguments_run(good):
 
 def test_info_and_names():
     names = _core.names()
-    assert NAME in names and len(names) == len(set(names)) == 4 * 4 * 2 * 3
+    assert NAME in names
+    assert len(names) == len(set(names)) == len(VEHICLES) * len(METHODS) * len(SCHEMES) * len(
+        VARIANTS)
+    assert {n.rsplit("/", 1)[1] for n in names} == set(VARIANTS)
     info = _core.info(NAME)
     layout = observer("quarter_car", "sta", "implicit").layout
     assert (info["nx"], info["ny"], info["np"]) == (layout.nx, layout.ny, layout.np)
@@ -337,7 +356,7 @@ def test_bad_calls_do_not_crash_the_interpreter():
     assert "raised 18 of 18" in done.stdout, done.stdout + done.stderr
 
 
-# ------------------------------------------------------------------ compiled linear model
+# ------------------------------------------------------------------ compiled model
 def _relative(a, b):
     return float(np.abs(a - b).max() / np.abs(b).max()) if np.abs(b).max() else float(
         np.abs(a).max())
@@ -345,29 +364,38 @@ def _relative(a, b):
 
 @pytest.mark.parametrize("vehicle", VEHICLES)
 def test_compiled_model_equals_sympy(vehicle):
-    """_core.model (SymPy -> CasADi -> C) vs VehicleModel.linear and static_loads (SymPy
-    lambdified): each of M, B, K, C, D and the loads to 1e-14 of its largest entry, at the
-    default parameters and at three random sets (each value scaled by 0.8-1.25)."""
+    """_core.model (SymPy -> CasADi -> C) vs VehicleModel.linear, static_loads and geometry
+    (SymPy lambdified): each of M, B, K, C, D, the loads, the tyre offsets, the track width and
+    the deflection Jacobian to 1e-14 of its largest entry, the tracks and wheel rows exactly, at
+    the default parameters and at three random sets (each value scaled by 0.8-1.25)."""
     model = load_model(vehicle)
-    nq, nu = len(model.coordinates), len(model.inputs)
     default = model.load_parameters()
     rng = np.random.default_rng(7)
     sets = [default] + [default.replace(**{k: v * rng.uniform(0.8, 1.25)
                                            for k, v in default.values.items()})
                         for _ in range(3)]
     for params in sets:
-        out = np.empty(3 * nq * nq + 2 * nq * nu + nu)
+        out = np.empty(model_output_length(model))
         _core.model(vehicle, model.parameter_vector(params), out)
-        parts = np.split(out, np.cumsum([nq * nq] * 3 + [nq * nu] * 2))
-        lin = model.linear(params)
-        expected = [lin.M, lin.B, lin.K, lin.C, lin.D, model.static_loads(params)]
-        for name, got, want in zip("MBKCDL", parts, expected, strict=True):
-            err = _relative(got.reshape(want.shape), want)
+        linear, static, geometry = split_model_output(model, out)
+        lin, geo = model.linear(params), model.geometry(params)
+        got = [linear.M, linear.B, linear.K, linear.C, linear.D, static, geometry.offsets,
+               np.array([geometry.track_width]), geometry.deflection_jacobian]
+        expected = [lin.M, lin.B, lin.K, lin.C, lin.D, model.static_loads(params), geo.offsets,
+                    np.array([geo.track_width]), geo.deflection_jacobian]
+        names = ["M", "B", "K", "C", "D", "static loads", "offsets", "track width",
+                 "deflection Jacobian"]
+        for name, have, want in zip(names, got, expected, strict=True):
+            assert have.shape == want.shape, f"{vehicle} {name}: shape {have.shape}"
+            err = _relative(have, want)
             assert err <= 1e-14, f"{vehicle} {name}: relative difference {err:.3g}"
+        assert linear.wheel_rows == lin.wheel_rows == geometry.wheel_rows == geo.wheel_rows
+        assert geometry.tracks == geo.tracks and geometry.inputs == geo.inputs == model.inputs
 
 
 def test_model_validates_its_arguments():
-    n = len(load_model("quarter_car").parameter_names)
+    model = load_model("quarter_car")
+    n, nout = len(model.parameter_names), model_output_length(model)
     with pytest.raises(ValueError, match="no compiled model for vehicle 'bicycle'"):
         _core.model("bicycle", np.ones(n), np.empty(3))
     with pytest.raises(TypeError, match="'vehicle' must be str"):
@@ -376,15 +404,21 @@ def test_model_validates_its_arguments():
         _core.model("quarter_car", np.ones(n + 1), np.empty(3))
     with pytest.raises(ValueError, match="argument 'out' must have shape"):
         _core.model("quarter_car", np.ones(n), np.empty(3))
+    with pytest.raises(ValueError, match="argument 'out' must have shape"):
+        _core.model("quarter_car", np.ones(n), np.empty(nout - 1))
     with pytest.raises(ValueError, match="argument 'p' holds a non-finite value at index 0"):
-        _core.model("quarter_car", np.full(n, np.nan), np.empty(3 * 4 + 2 * 2 + 1))
+        _core.model("quarter_car", np.full(n, np.nan), np.empty(nout))
 
 
 # ------------------------------------------------------------------ Observer errors
 @pytest.mark.parametrize(("kwargs", "match"), [
-    ({"method": "kalman"}, "unknown observer 'kalman'; valid: smo1, sta, hosm, hosm-model"),
+    ({"method": "kalman"}, "unknown observer method 'kalman'; valid: smo1, sta, hosm, "
+                           "hosm-model"),
     ({"scheme": "rk4"}, "unknown scheme 'rk4'; valid: explicit, implicit"),
-    ({"precision": "f16"}, "unknown precision 'f16'; valid: f64, f32, fixed"),
+    ({"precision": "f16"}, "unknown precision 'f16'; valid: f64, f32$"),
+    ({"precision": "fixed"}, r"precision='fixed' is no longer a precision.*"
+                             r"use precision='f64', baked=True"),
+    ({"baked": "yes"}, "baked must be True or False"),
     ({"gains": "fast"}, "gains must be 'auto', 'paper' or a mapping"),
 ])
 def test_observer_spec_errors(kwargs, match):
@@ -393,17 +427,17 @@ def test_observer_spec_errors(kwargs, match):
 
 
 def test_unknown_or_bad_gains_are_spec_errors():
-    ob = Observer("quarter_car", "sta", "implicit", gains={"alpha_wheel": 1.0})
-    with pytest.raises(SpecError, match=r"unknown gain\(s\) \['alpha_wheel'\] for sta"):
-        ob.parameter_vector(1e-3, 20.0)
-    ob = Observer("quarter_car", "sta", "implicit", gains={"alpha_z_u": -5.0})
+    with pytest.raises(SpecError, match=r"unknown gain\(s\) \['alpha_wheel'\]; valid: "
+                                        r"lambda_z_u, lambda_z_s, alpha_z_u, alpha_z_s, tau_eq"):
+        Observer("quarter_car", "sta", "implicit", gains={"alpha_wheel": 1.0})
     with pytest.raises(SpecError, match="gain alpha_z_u must be a positive finite number"):
-        ob.parameter_vector(1e-3, 20.0)
+        Observer("quarter_car", "sta", "implicit", gains={"alpha_z_u": -5.0})
 
 
-def test_fixed_precision_needs_the_default_parameters():
-    with pytest.raises(SpecError, match="precision='fixed' bakes in the default parameter set"):
-        Observer("quarter_car", "sta", "implicit", params="golden", precision="fixed")
+def test_baked_variant_needs_the_default_parameters():
+    with pytest.raises(SpecError, match="baked=True runs the variant with the parameter set "
+                                        "'passenger' compiled in; use baked=False for 'golden'"):
+        Observer("quarter_car", "sta", "implicit", params="golden", baked=True)
 
 
 def test_nan_measurement_is_a_data_error_naming_channel_and_sample(measurements):
@@ -417,8 +451,8 @@ def test_nan_measurement_is_a_data_error_naming_channel_and_sample(measurements)
         ob.run(broken)
     Y = ob.measured(m)[:50].copy()
     Y[17, 1] = np.inf
-    with pytest.raises(DataError, match="measurement z_s is not finite at sample 17"):
-        ob.run_arrays(Y, ob.parameter_vector(m.dt, 20.0), m.dt)
+    with pytest.raises(DataError, match="measurement 'z_s' is inf at sample 17"):
+        ob.run_arrays(Y, gain_vector(ob, m.dt, 20.0), m.dt)
     with pytest.raises(DataError, match="measurement is of vehicle 'quarter_car'"):
         observer("half_tractor", "sta", "implicit").run(m)
 
@@ -430,8 +464,8 @@ def test_absurd_gains_diverge(measurements):
     measurement: a real divergence, far beyond any road."""
     m = measurements["quarter_car"]
     ob = Observer("quarter_car", "sta", "explicit", gains={"lambda_z_u": 1e4, "lambda_z_s": 1e4})
-    with pytest.raises(DivergenceError, match=r"diverged: residual of z_\w+ is .* at sample \d+ "
-                                              r"\(bound 1.0\)"):
+    with pytest.raises(DivergenceError, match=r"diverged at sample \d+ \(t = .*\): residual of "
+                                              r"'z_\w+' is .*, beyond 1.0 "):
         ob.run(m)
     est = ob.run(m, check=False)
     assert np.abs(est.diagnostics["residual"][100:]).min() > 10.0

@@ -9,7 +9,7 @@ data, entry by entry, and compared with our B; every entry that differs is liste
 
 Because the rest of the appendix is not readable, the full set M, B, K, C, D is also checked
 against small-angle matrices derived BY HAND from the geometry in the docstring of
-:mod:`modelgen.vehicles.full_car` (written out below, not computed by our code):
+:mod:`modelgen.model.vehicles.full_car` (written out below, not computed by our code):
 
     d_i  = z - x_i phi + y_i theta - z_i            (suspension extension, small angles)
     x    = (-r2, -r2, r1, r1),  y = (p_r, -p_r, p_f, -p_f)   (1 RL, 2 RR, 3 FL, 4 FR)
@@ -33,7 +33,7 @@ from __future__ import annotations
 import pytest
 import sympy as sp
 
-from modelgen.model import load_model
+from modelgen.model.vehicle import load_model
 
 S = {n: sp.Symbol(n, real=True) for n in (
     "m I_x I_y I_z C_yf C_yr v r1 r2 p_f p_r k_arf k_arr "

@@ -1,4 +1,5 @@
-"""Physics-based observer gains (modelgen.gains): sign, scaling, overrides and errors.
+"""Physics-based observer gains (modelgen.observers.gains, modelgen.estimation.gain_design):
+sign, scaling, overrides and errors.
 
 References: the road generator scales one realization by sqrt(G_d(n0)) (ISO 8608 classes are
 a factor 4 apart in G_d), and the response of the linear model is linear, so bounds scale
@@ -18,11 +19,13 @@ import numpy as np
 import pytest
 from scipy import integrate, optimize, signal
 
-from modelgen import gains as design
-from modelgen.core import Observer, compiled_linear_model
 from modelgen.errors import SpecError
-from modelgen.model import VehicleModel
-from modelgen.roads import DEFAULT_BAND, iso8608_gd0
+from modelgen.estimation import gain_design as design
+from modelgen.estimation.observer import Observer
+from modelgen.model.vehicle import load_model
+from modelgen.observers import gains as rules
+from modelgen.runtime.core import compiled_model
+from modelgen.world.roads import DEFAULT_BAND, iso8608_gd0
 
 DT = 1e-3
 ROOT = Path(__file__).resolve().parents[1]
@@ -30,26 +33,33 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @cache
 def linear(vehicle: str):
-    model = VehicleModel(vehicle)
-    params = model.load_parameters()
-    return compiled_linear_model(model, params)[0], params.values
+    model = load_model(vehicle)
+    lin, _, geometry = compiled_model(model, model.load_parameters())
+    return lin, geometry
 
 
 @cache
 def bounds(vehicle: str, road_class: str, speed: float):
-    lin, values = linear(vehicle)
-    return design.observed_bounds(vehicle, lin, values, DT, speed, road_class)
+    lin, geometry = linear(vehicle)
+    return design.observed_bounds(lin, geometry, load_model(vehicle).coordinate_units, DT,
+                                  speed, road_class)
+
+
+def gains(obs: Observer, dt: float = DT, speed: float = 20.0) -> dict[str, float]:
+    return obs.design(dt, speed)["gains"]
 
 
 @pytest.mark.parametrize("vehicle", ["quarter_car", "half_tractor", "full_car"])
 @pytest.mark.parametrize("method", ["smo1", "sta", "hosm", "hosm-model"])
 def test_auto_gains_are_positive_and_laid_out(vehicle, method):
     obs = Observer(vehicle, method, "implicit")
-    g = obs.gains(DT, 20.0)
+    g = gains(obs)
     names = obs.layout.parameters[obs.layout.n_vehicle_parameters:]
-    assert list(g) == list(names) or set(g) == set(names)
+    assert list(g) == list(names)
     assert all(np.isfinite(v) and v > 0 for v in g.values())
-    assert obs.parameter_vector(DT, 20.0).shape == (obs.layout.np,)
+    p = obs.parameter_vector(g, 20.0)
+    assert p.shape == (obs.layout.np,)
+    assert list(p[obs.layout.n_vehicle_parameters:]) == [g[n] for n in names]
 
 
 def test_bounds_scale_exactly_with_road_class():
@@ -62,12 +72,12 @@ def test_bounds_scale_exactly_with_road_class():
 def test_alpha_grows_with_class_roughness():
     alphas = []
     for road_class in "ACE":
-        g = Observer("quarter_car", "sta", road_class=road_class).gains(DT, 20.0)
+        g = gains(Observer("quarter_car", "sta", road_class=road_class))
         alphas.append(g["alpha_z_u"])
     assert alphas[0] < alphas[1] < alphas[2]
     # The road part of f+ = alpha / 1.1 / margin - noise term grows 4x per two classes.
-    noise = design.NOISE_K * np.sqrt(6.0) * 5e-5 / DT**2
-    road = [a / 1.1 / design.DEFAULT_MARGIN - noise for a in alphas]
+    noise = rules.NOISE_K * np.sqrt(6.0) * 5e-5 / DT**2
+    road = [a / 1.1 / rules.DEFAULT_MARGIN - noise for a in alphas]
     assert road[1] / road[0] == pytest.approx(4.0, rel=1e-9)
     assert road[2] / road[1] == pytest.approx(4.0, rel=1e-9)
 
@@ -124,64 +134,87 @@ def test_equivalent_time_constant_is_the_minimum_of_the_error_model():
 def test_smo1_second_stage_step_stays_below_first_stage_bound():
     for vehicle in ("quarter_car", "half_tractor", "full_car"):
         obs = Observer(vehicle, "smo1")
-        g = obs.gains(DT, 20.0)
+        g = gains(obs)
         for c in obs.model.coordinates:
             assert g[f"L2_{c}"] * DT < g[f"L1_{c}"], (vehicle, c)
 
 
 def test_manual_gains_override_auto():
-    auto = Observer("quarter_car", "sta").gains(DT, 20.0)
-    manual = Observer("quarter_car", "sta", gains={"alpha_z_u": 123.0}).gains(DT, 20.0)
-    assert manual["alpha_z_u"] == 123.0
-    assert {k: v for k, v in manual.items() if k != "alpha_z_u"} == \
+    auto = gains(Observer("quarter_car", "sta"))
+    partial = Observer("quarter_car", "sta", gains={"alpha_z_u": 123.0}).design(DT, 20.0)
+    assert partial["gains"]["alpha_z_u"] == 123.0 and partial["source"] == "auto+manual"
+    assert {k: v for k, v in partial["gains"].items() if k != "alpha_z_u"} == \
         {k: v for k, v in auto.items() if k != "alpha_z_u"}
+
+
+def test_complete_manual_gains_skip_the_automatic_design(monkeypatch):
+    auto = gains(Observer("quarter_car", "sta"))
+    monkeypatch.setattr("modelgen.estimation.observer.design_bounds",
+                        lambda *a, **k: pytest.fail("the automatic design ran"))
+    manual = Observer("quarter_car", "sta", gains={k: 2 * v for k, v in auto.items()})
+    design_ = manual.design(DT, 20.0)
+    assert design_["source"] == "manual"
+    assert design_["gains"] == {k: 2 * v for k, v in auto.items()}
 
 
 @pytest.mark.parametrize("value", [-1.0, 0.0, float("nan"), float("inf")])
 def test_non_positive_gain_raises_naming_it(value):
-    obs = Observer("quarter_car", "sta", gains={"alpha_z_u": value})
     with pytest.raises(SpecError, match="alpha_z_u"):
-        obs.parameter_vector(DT, 20.0)
+        Observer("quarter_car", "sta", gains={"alpha_z_u": value})
     with pytest.raises(SpecError, match="alpha_z_u"):
-        design.check_gains({"lambda_z_u": 1.0, "alpha_z_u": value})
+        rules.check_gains({"lambda_z_u": 1.0, "alpha_z_u": value})
 
 
 def test_unknown_gain_names_raise():
     with pytest.raises(SpecError, match="bogus"):
-        Observer("quarter_car", "sta", gains={"bogus": 1.0}).gains(DT, 20.0)
+        Observer("quarter_car", "sta", gains={"bogus": 1.0})
     with pytest.raises(SpecError, match="bogus"):
-        design.check_gains({"bogus": 1.0}, valid=("alpha_z_u",))
+        rules.check_gains({"bogus": 1.0}, valid=("alpha_z_u",))
     with pytest.raises(SpecError, match="gains must be"):
         Observer("quarter_car", "sta", gains="fast")
     with pytest.raises(SpecError, match="L_z_u"):
-        design.check_gains({"L_z_u": "abc"})
+        rules.check_gains({"L_z_u": "abc"})
+
+
+@pytest.mark.parametrize(("option", "match"), [
+    ({"margin": "x"}, "margin must be a number >= 1, got 'x'"),
+    ({"margin": 0.5}, "margin must be a number >= 1"),
+    ({"params": 3}, "params must be a parameter set name"),
+    ({"road_class": "Z"}, "road_class must be an ISO 8608 class"),
+    ({"precision": "fixed"}, "precision='fixed' is no longer a precision.*baked=True"),
+    ({"precision": "f16"}, "unknown precision 'f16'; valid: f64, f32"),
+    ({"dt": 1e-3}, "give both dt"),
+])
+def test_bad_options_fail_at_construction(option, match):
+    with pytest.raises(SpecError, match=match):
+        Observer("quarter_car", "sta", **option)
 
 
 def test_design_inputs_are_validated():
     coords = ("z_u", "z_s")
     with pytest.raises(SpecError, match="margin"):
-        design.auto_gains("sta", coords, {"g_zeta": np.ones(2)}, DT, margin=0.5)
+        rules.auto_gains("sta", coords, {"g_zeta": np.ones(2)}, DT, margin=0.5)
     with pytest.raises(SpecError, match="unknown observer"):
-        design.auto_gains("pid", coords, {}, DT)
+        rules.auto_gains("pid", coords, {}, DT)
     with pytest.raises(SpecError, match="one value per coordinate"):
-        design.auto_gains("sta", coords, {"g_zeta": np.ones(3)}, DT)
-    lin, values = linear("quarter_car")
+        rules.auto_gains("sta", coords, {"g_zeta": np.ones(3)}, DT)
+    lin, geometry = linear("quarter_car")
     with pytest.raises(SpecError, match="speed"):
-        design.observed_bounds("quarter_car", lin, values, DT, 0.0, "C")
+        design.observed_bounds(lin, geometry, ("m", "m"), DT, 0.0, "C")
 
 
 def test_paper_gains_are_the_literal_values():
     coords = ("z_u", "z_s")
-    sta = design.paper_gains("sta", coords, DT)
+    sta = rules.paper_gains("sta", coords, DT)
     assert sta["alpha_z_u"] == pytest.approx(1.1 * 2.0, rel=1e-15)
     assert sta["lambda_z_s"] == pytest.approx(1.5 * np.sqrt(2.0), rel=1e-15)
     assert sta["tau_eq"] == 2 * DT
-    hosm = design.paper_gains("hosm", coords, DT)
+    hosm = rules.paper_gains("hosm", coords, DT)
     L = hosm["L_z_u"]
     assert hosm["lam0"] * L ** (1 / 3) == pytest.approx(1.33, rel=1e-14)
     assert hosm["lam1"] * L**0.5 == pytest.approx(1.5, rel=1e-14)
     assert hosm["lam2"] * L == pytest.approx(2.2, rel=1e-14)
-    assert Observer("quarter_car", "hosm", gains="paper").gains(DT, 20.0) == hosm
+    assert gains(Observer("quarter_car", "hosm", gains="paper")) == hosm
 
 
 def test_linear_response_matches_scipy_zoh():
@@ -200,8 +233,8 @@ def test_linear_response_matches_scipy_zoh():
 
 
 def test_auto_gains_need_neither_sympy_nor_casadi():
-    code = ("from modelgen.core import Observer\n"
-            "Observer('quarter_car', 'sta').gains(1e-3, 20.0)\n"
+    code = ("from modelgen.estimation.observer import Observer\n"
+            "Observer('quarter_car', 'sta').design(1e-3, 20.0)\n"
             "import sys, json\n"
             "print(json.dumps(sorted(m for m in sys.modules "
             "if m.split('.')[0] in ('sympy', 'casadi'))))\n")

@@ -1,7 +1,7 @@
 """The committed generated C compiles cleanly on its own, as firmware would build it.
 
 Every ``.c`` of ``generated/`` is compiled with ``gcc -std=c99 -pedantic -Wall -Wextra -Werror``
-at the extension's optimization flags (setup.py: -O2 -fno-math-errno), each observer together
+at the cores' optimization flags (cext/flags.txt, which setup.py reads), each observer together
 with its header (the header first, so its prototypes must match the definitions); the float
 variants also with ``-Werror=double-promotion``. All objects then link into one shared library
 (no duplicate symbols across files). Without optimization, ``nm -u`` of every float object must
@@ -23,13 +23,14 @@ from pathlib import Path
 
 import pytest
 
-from modelgen.codegen import FLOAT_FUNCTIONS
+from modelgen.codegen.render import FLOAT_FUNCTIONS
+from modelgen.model.library import VEHICLES
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
 CEXT = ROOT / "cext"
 STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
-BUILD = ["-O2", "-fno-math-errno", "-fPIC"]
+BUILD = [*(CEXT / "flags.txt").read_text(encoding="utf-8").split(), "-fPIC"]
 FLOAT_ONLY = ["-Wdouble-promotion", "-Werror=double-promotion"]
 
 
@@ -84,11 +85,13 @@ def objects(cc, tmp_path_factory):
 def test_the_tree_is_complete():
     stems = {p.stem for p in sources()}
     assert "registry" in stems
-    for vehicle in ("quarter_car", "half_tractor", "full_car", "full_car_7dof"):
+    for vehicle in VEHICLES:
         assert f"{vehicle}_model" in stems
+        # another vehicle whose name extends this one's (full_car_7dof of full_car)
+        longer = [f"{v}_" for v in VEHICLES if v != vehicle and v.startswith(f"{vehicle}_")]
         observers = [s for s in stems if s.startswith(f"{vehicle}_") and
-                     s.split("_")[-1] in ("explicit", "implicit", "f32", "fixed")
-                     and not s.startswith(f"{vehicle}_7dof")]
+                     s.split("_")[-1] in ("explicit", "implicit", "f32", "baked")
+                     and not any(s.startswith(prefix) for prefix in longer)]
         assert len(observers) == 4 * 2 * 3, (vehicle, sorted(observers))
 
 

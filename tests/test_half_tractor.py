@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 import modelgen
-from modelgen.model import VehicleModel
-from modelgen.vehicles.half_tractor import (
+from modelgen.estimation.preprocess import measured_coordinates
+from modelgen.model.vehicle import VehicleModel
+from modelgen.model.vehicles.half_tractor import (
     body_heave_acceleration,
     suspension_deflections,
     wheel_heights,
@@ -52,3 +53,23 @@ def test_body_heave_acceleration_from_deflection_and_wheel_accelerations(drive) 
     q2_dd = qdd[:, 2] - roll_term - qdd[:, 1]
     z_dd = body_heave_acceleration(q1_dd, q2_dd, qdd[:, 0], qdd[:, 1])
     np.testing.assert_allclose(z_dd, qdd[:, 2], rtol=0, atol=1e-12 * np.abs(qdd).max())
+
+
+def test_paper_suite_preprocessing_is_the_linearized_kinematics(drive) -> None:
+    meas, track = drive
+    model = VehicleModel("half_tractor")
+    y = measured_coordinates(meas, model, model.load_parameters("tractor"))
+    q = meas.truth.q
+    # The roll is measured directly; q1, q2 are the exact deflections (checked above).
+    np.testing.assert_allclose(y[:, 3], q[:, 3], rtol=0, atol=1e-15)
+    # The wheels relative to the body: z_l - z = (T_w/2) theta - q1 (linearized), against the
+    # exact (T_w/2) sin(theta) - q1: the difference is (T_w/2)(theta - sin theta), to rounding
+    # (the body's own double-integrated heave cancels in z_l - z).
+    theta = q[:, 3]
+    assert np.abs(theta).max() < 25e-3  # the documented bound's range
+    third_order = track / 2 * (theta - np.sin(theta))
+    for j, sign in ((0, 1.0), (1, -1.0)):
+        relative = (y[:, j] - y[:, 2]) - (q[:, j] - q[:, 2])
+        np.testing.assert_allclose(relative, sign * third_order, rtol=0, atol=1e-15)
+        # The documented linearization bound: below 3 um at 25 mrad.
+        assert np.abs(relative).max() <= 3e-6

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from modelgen.model.library import VEHICLES
+
 ROOT = Path(__file__).resolve().parents[1]
 HEAVY = ("sympy", "casadi")
 
@@ -38,7 +40,8 @@ def test_runtime_path_imports_neither_sympy_nor_casadi(tmp_path):
     # the whole runtime path, none of which may need the symbolic or code-generation stack.
     code = (
         "import modelgen\n"
-        "from modelgen.io.drives import load_measurement, save_estimate, save_measurement\n"
+        "from modelgen.estimation.estimate_files import save_estimate\n"
+        "from modelgen.world.measurement_files import load_measurement, save_measurement\n"
         "from modelgen.metrics.iri import iri_segments\n"
         "from modelgen.metrics.spectrum import displacement_psd\n"
         "m = modelgen.scenario('quarter-car', length_m=150.0).simulate()\n"
@@ -55,14 +58,11 @@ def test_runtime_path_imports_neither_sympy_nor_casadi(tmp_path):
 
 
 @pytest.mark.parametrize("module", [
-    "modelgen.vehicles",
-    "modelgen.vehicles.quarter_car",
-    "modelgen.vehicles.half_tractor",
-    "modelgen.vehicles.full_car",
-    "modelgen.vehicles.full_car_7dof",
-    "modelgen.mechanics",
-    "modelgen.params",
-    "modelgen.model",
+    "modelgen.model.library",
+    *(f"modelgen.model.vehicles.{name}" for name in VEHICLES),
+    "modelgen.model.mechanics",
+    "modelgen.model.parameters",
+    "modelgen.model.vehicle",
     "modelgen.cli",
 ])
 def test_metadata_modules_import_without_sympy(module):
@@ -71,7 +71,7 @@ def test_metadata_modules_import_without_sympy(module):
 
 def test_model_metadata_and_parameters_need_no_sympy():
     code = (
-        "from modelgen.model import load_model\n"
+        "from modelgen.model.vehicle import load_model\n"
         "m = load_model('full_car')\n"
         "p = m.load_parameters()\n"
         "assert m.parameter_vector(p).shape == (len(m.parameter_names),)\n"
@@ -91,7 +91,7 @@ def test_listing_vehicles_needs_no_sympy():
 
 def test_deriving_does_import_sympy():
     """The probe itself works: defining a vehicle does pull SymPy in."""
-    code = "from modelgen.vehicles import quarter_car\nquarter_car.define()\n"
+    code = "from modelgen.model.vehicles import quarter_car\nquarter_car.define()\n"
     assert "sympy" in _modules_after(code)
 
 

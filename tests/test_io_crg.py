@@ -1,13 +1,15 @@
-"""OpenCRG surfaces (modelgen.io.crg): the four shared files, synthetic binaries, wheel tracks.
+"""OpenCRG surfaces (modelgen.io.crg): the shared files, synthetic binaries, wheel tracks.
 
-The shared ``belgian_block.crg`` is damaged: six CR bytes (0x0D before 0x0A) are missing from its
-binary data, the signature of a text-mode (CR LF -> LF) copy. The reader must refuse it; to test
-the binary path on the real data anyway, ``_restore_cr`` re-inserts the CR bytes where the
-decoded stream stops being a plausible road (elevations near 2.1 m, heading near 2.5 rad) and the
-result is checked against the header (record count, NaN padding, end heading).
+The shared data hold the Belgian block twice (``../shared/data/README.md``):
+``belgian_block_intact.crg``, the intact surface (fixture ``belgian_block_crg``), read on the
+binary path; and ``belgian_block.crg``, the upstream copy whose binary data lost six CR bytes
+(0x0D before 0x0A, the signature of a text-mode CR LF -> LF copy), which the reader must refuse.
 """
 
 from __future__ import annotations
+
+import hashlib
+import os
 
 import numpy as np
 import pytest
@@ -17,61 +19,27 @@ from modelgen.errors import DataError
 from modelgen.io.crg import read_crg, track
 
 BELGIAN_RECORDS = -(-1001 * 342 // 20)  # 1001 sections x (phi + 341 long sections), 20 per record
+#: sha256 of the intact upstream file (c-api/demo/bin/belgian_block.crg), as the README gives it.
+INTACT_SHA256_PREFIX = "52efddd9"
 
 
-def _plausible(values, start):
-    column = (start + np.arange(values.size)) % 342
-    ok = np.where(column == 0, (values > 2.0) & (values < 2.8), (values > 1.8) & (values < 2.5))
-    return ok | np.isnan(values)
-
-
-def _restore_cr(raw: bytes) -> bytes:
+def test_intact_belgian_block_is_whole_records(belgian_block_crg):
+    """The intact copy is the upstream file and holds whole 80-byte records."""
+    raw = belgian_block_crg.read_bytes()
+    assert hashlib.sha256(raw).hexdigest().startswith(INTACT_SHA256_PREFIX)
     head = raw.index(b"\n", raw.index(b"$$$$")) + 1
-    data = bytearray(raw[head:])
-    with np.errstate(invalid="ignore"):
-        for _ in range(20):
-            values = np.frombuffer(bytes(data[: len(data) // 4 * 4]), ">f4")[: 1001 * 342]
-            ok = _plausible(values.astype(float), 0)
-            ok[0] = True  # phi of row 0 is unused (NaN placeholder)
-            if ok.all():
-                return raw[:head] + bytes(data)
-            bad = int(np.argmin(ok))
-            for p in range(4 * bad - 12, 4 * bad + 4):
-                if data[p] == 0x0A:
-                    trial = bytes(data[:p] + b"\r" + data[p : 4 * bad + 400])
-                    window = np.frombuffer(trial[4 * bad - 4 : 4 * bad + 396], ">f4")
-                    if _plausible(window.astype(float), bad - 1).all():
-                        data[p:p] = b"\r"
-                        break
-            else:
-                raise AssertionError(f"cannot restore the stream at value {bad}")
-    raise AssertionError("too many damaged places")
-
-
-@pytest.fixture(scope="module")
-def belgian(tmp_path_factory):
-    raw = data_file("opencrg/belgian_block.crg").read_bytes()
-    head = raw.index(b"\n", raw.index(b"$$$$")) + 1
-    if len(raw) - head not in (80 * BELGIAN_RECORDS, 80 * BELGIAN_RECORDS + 1):
-        raw = _restore_cr(raw)
-        assert len(raw) - head == 80 * BELGIAN_RECORDS + 1  # whole records + the final LF
-    path = tmp_path_factory.mktemp("crg") / "belgian_block.crg"
-    path.write_bytes(raw)
-    return path
+    assert len(raw) - head == 80 * BELGIAN_RECORDS
 
 
 def test_damaged_belgian_block_is_refused():
     path = data_file("opencrg/belgian_block.crg")
-    raw = path.read_bytes()
-    if b"\r\n" in raw[raw.index(b"$$$$"):]:
-        pytest.skip("the shared belgian_block.crg is intact")
     with pytest.raises(DataError, match=r"belgian_block\.crg: the binary data are 1369435 bytes, "
                                         r"not a whole number of 80-byte records.*text-mode copy"):
         read_crg(path)
 
 
-def test_belgian_block_grid_as_header_states(belgian):
-    s = read_crg(belgian)
+def test_belgian_block_grid_as_header_states(belgian_block_crg):
+    s = read_crg(belgian_block_crg)
     assert s.data_format == "KRBI" and s.z.shape == (1001, 341)
     np.testing.assert_allclose(s.u, 730.0 + 0.01 * np.arange(1001), rtol=0, atol=1e-9)
     np.testing.assert_allclose(s.v, -1.7 + 0.01 * np.arange(341), rtol=0, atol=1e-12)
@@ -88,8 +56,8 @@ def test_belgian_block_grid_as_header_states(belgian):
     assert 2.0 < z.min() < z.max() < 2.25  # absolute elevation of the measured blocks [m]
 
 
-def test_belgian_block_roughness_is_plausible(belgian):
-    s = read_crg(belgian)
+def test_belgian_block_roughness_is_plausible(belgian_block_crg):
+    s = read_crg(belgian_block_crg)
     for offset in (-0.8, 0.8):  # two wheel tracks, 1.6 m apart
         distance, elev = track(s, offset)
         assert distance.shape == (1001,) and distance[-1] == pytest.approx(10.0)
@@ -218,11 +186,20 @@ def test_track_nan_policy():
     np.testing.assert_allclose(e[7:9], 0.0111111, rtol=0, atol=1e-17)
 
 
-def test_same_as_pycrg(belgian):
-    """The OpenCRG C library (pycrg bindings) reads the same grid: z to the last float32 bit."""
-    pycrg = pytest.importorskip("pycrg")
+def test_same_as_pycrg(belgian_block_crg):
+    """The OpenCRG C library (pycrg bindings) reads the same grid: z to the last float32 bit.
+
+    pycrg is in the test extras: under CI=true a missing pycrg fails the test."""
+    try:
+        import pycrg
+    except ImportError:
+        if os.environ.get("CI") == "true":
+            pytest.fail("pycrg is not installed, and CI must run this cross-check "
+                        "(pip install '.[test]')")
+        pytest.skip("pycrg is not installed (install the test extras to run it)")
     files = [data_file(f"opencrg/{n}") for n in ("handmade_straight.crg", "handmade_sloped.crg",
-                                    "handmade_straight_minimalist.crg")] + [belgian]
+                                                 "handmade_straight_minimalist.crg")]
+    files.append(belgian_block_crg)
     for path in files:
         ours = read_crg(path)
         with pycrg.DataSet.open(path, apply_modifiers=False) as dataset:

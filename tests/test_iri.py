@@ -9,8 +9,8 @@ from numpy.testing import assert_allclose
 from scipy.integrate import quad
 
 from modelgen.errors import DataError, SpecError
+from modelgen.io.profile_text import ProfileWarning
 from modelgen.metrics import iri
-from modelgen.profile_text import ProfileWarning
 
 V = 80.0 / 3.6
 N0 = 0.1

@@ -6,7 +6,7 @@ attachment points at (x_i, y_i, 0) in the body frame (exact kinematics), and eve
 preload, damper, anti-roll bar, tyre and the gravity acting as a *force on a point* (the yaw
 damping as a torque on the heading frame). ``LagrangesMethod`` then builds the equations from the
 kinetic energy and those forces' partial velocities, so neither the potential energy V nor the
-Rayleigh function R of :mod:`modelgen.vehicles` is reused. The reference is linearized about
+Rayleigh function R of :mod:`modelgen.model.vehicles` is reused. The reference is linearized about
 rest (q = q' = u = u' = 0) and compared with ``load_model(name).equations`` by
 ``sympy.simplify(reference - ours) == 0`` entry by entry.
 
@@ -24,8 +24,8 @@ import sympy as sp
 from scipy.linalg import eigh
 from sympy.physics import mechanics as me
 
-from modelgen.model import load_model
-from modelgen.vehicles import VEHICLES
+from modelgen.model.library import VEHICLES
+from modelgen.model.vehicle import load_model
 
 G = 9.80665  # m/s^2, standard gravity: the value the vehicle modules must use
 T = me.dynamicsymbols._t
@@ -34,7 +34,7 @@ FULL_CAR_INPUTS = ("rear_left", "rear_right", "front_left", "front_right")
 
 # --------------------------------------------------------------------------- reference
 def _symbols(*names: str) -> list[sp.Symbol]:
-    """Real parameter symbols, named as ``modelgen.mechanics.make_symbols`` names them."""
+    """Real parameter symbols, named as ``modelgen.model.mechanics.make_symbols`` names them."""
     return [sp.Symbol(n, real=True) for n in names]
 
 
@@ -183,16 +183,19 @@ def _reference_full_car(with_yaw: bool) -> dict[str, sp.Matrix]:
     return _plain_equations(lm, q, u, names, FULL_CAR_INPUTS)
 
 
+#: The independent derivation of each built-in vehicle.
+REFERENCES = {
+    "quarter_car": _reference_quarter_car,
+    "half_tractor": _reference_half_tractor,
+    "full_car": functools.partial(_reference_full_car, True),
+    "full_car_7dof": functools.partial(_reference_full_car, False),
+}
+
+
 @functools.cache
 def reference(name: str) -> dict[str, sp.Matrix]:
     """The independent equations of vehicle ``name`` (derived once per test session)."""
-    builders = {
-        "quarter_car": _reference_quarter_car,
-        "half_tractor": _reference_half_tractor,
-        "full_car": functools.partial(_reference_full_car, True),
-        "full_car_7dof": functools.partial(_reference_full_car, False),
-    }
-    return builders[name]()
+    return REFERENCES[name]()
 
 
 def _differences(a: sp.Matrix, b: sp.Matrix) -> list[tuple[int, int, sp.Expr]]:
@@ -209,7 +212,7 @@ def _differences(a: sp.Matrix, b: sp.Matrix) -> list[tuple[int, int, sp.Expr]]:
 
 # --------------------------------------------------------------------------- symbolic checks
 def test_every_vehicle_has_a_reference():
-    assert set(VEHICLES) == {"quarter_car", "half_tractor", "full_car", "full_car_7dof"}
+    assert set(VEHICLES) == set(REFERENCES)
 
 
 @pytest.mark.parametrize("name", VEHICLES)

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from modelgen.errors import ModelgenError, SpecError
-from modelgen.model import VehicleModel, load_model
-from modelgen.params import load_parameter_file
-from modelgen.vehicles import VEHICLES, parameter_sets, vehicle_module
+from modelgen.model.library import VEHICLES, load_vehicle_source
+from modelgen.model.parameters import load_parameter_file
+from modelgen.model.vehicle import VehicleModel, load_model
 
 # A valid quarter-car set, one line per parameter, edited line by line by the tests below.
 VALID = {
@@ -160,7 +160,7 @@ def test_missing_file(tmp_path):
 
 def test_load_parameter_file_directly_names_file_and_key(tmp_path):
     path = _write(tmp_path, {"k_t": _entry("k_t", value="nan")})
-    module = vehicle_module("quarter_car")
+    module = load_vehicle_source("quarter_car").module
     with pytest.raises(SpecError, match=rf"{re.escape(str(path))}: parameters\.k_t"):
         load_parameter_file(path, "quarter_car", module.PARAMETERS)
 
@@ -184,7 +184,7 @@ def test_unknown_parameter_set_lists_valid_ones():
 @pytest.mark.parametrize("name", VEHICLES)
 def test_every_builtin_set_loads(name):
     model = VehicleModel(name)
-    assert parameter_sets(name), f"{name} has no parameter set"
+    assert model.parameter_sets(), f"{name} has no parameter set"
     for set_name in model.parameter_sets():
         params = model.load_parameters(set_name)
         assert tuple(params.values) == model.parameter_names

@@ -7,7 +7,8 @@ the estimated road under each tyre, compared with the track that tyre drove on.
 Choices, and why:
 
 * Tracks are cut at v = +p_f (left) and -p_f (right), p_f = 0.76 m the passenger full car's
-  half track, from the restored ``belgian_block.crg`` (fixture ``belgian_block_crg``, see
+  half track (its geometry, ``compiled_geometry``), from the intact
+  ``belgian_block_intact.crg`` of the shared data (fixture ``belgian_block_crg``, see
   ``tests/conftest.py``); each track is taken relative to its own first sample, so the drive
   starts on a level road (the constant offset is outside every waveband compared). Both tracks
   hold data everywhere (``nan_policy='raise'`` would say otherwise).
@@ -18,7 +19,8 @@ Choices, and why:
   driven is measured cobblestone. The front axle drives the whole 100 m; the rear wheels, one
   wheelbase behind, start on the held first elevation (``outside='hold'``), i.e. level.
 * The reference is each wheel's track interpolated with ``np.interp`` at the wheel's position
-  (front axle distance minus r1 + r2 for the rear), not the simulator's own road inputs.
+  (front axle distance minus the wheel's offset behind it, r1 + r2 for the rear), not the
+  simulator's own road inputs.
 * The observers' gains are designed for the ISO 8608 class the block itself has: its
   short-wave displacement PSD fitted with w = 2 (0.2-2.83 cycles/m, the part of the ISO range a
   10 m block resolves) puts the tracks in class E (right) and F (left), far rougher than the
@@ -42,14 +44,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from modelgen.core import Observer
 from modelgen.errors import DataError
+from modelgen.estimation.observer import Observer
 from modelgen.io.crg import read_crg, track
 from modelgen.metrics.spectrum import bandpass, displacement_psd, fit_iso8608
-from modelgen.model import VehicleModel
-from modelgen.obstacles import SampledProfile
-from modelgen.roads import Road
-from modelgen.scenarios import scenario, simulate_drive
+from modelgen.model.vehicle import VehicleModel
+from modelgen.runtime.core import compiled_geometry
+from modelgen.world.obstacles import SampledProfile
+from modelgen.world.roads import Road
+from modelgen.world.scenarios import scenario, simulate_drive
 
 SPEED_KMH = 30.0
 TILES = 10
@@ -60,8 +63,17 @@ OTHERS = ("smo1", "sta", "hosm")
 
 
 def passenger():
-    values = VehicleModel("full_car").load_parameters("passenger").values
-    return values["p_f"], values["r1"] + values["r2"]  # half track, wheelbase [m]
+    """The passenger full car's geometry: half track [m], wheelbase [m] and, per road input,
+    its track (left/right) and offset behind the front axle [m]."""
+    model = VehicleModel("full_car")
+    params = model.load_parameters("passenger")
+    geometry = compiled_geometry(model, params)
+    values = params.values
+    assert geometry.track_width / 2 == values["p_f"]
+    assert max(geometry.offsets) == values["r1"] + values["r2"]
+    wheels = dict(zip(geometry.inputs, zip(geometry.tracks, geometry.offsets, strict=True),
+                      strict=True))
+    return geometry.track_width / 2, float(max(geometry.offsets)), wheels
 
 
 def belgian_tracks(path, half_track):
@@ -88,7 +100,7 @@ def road_class_of(distance, z):
 
 @pytest.fixture(scope="module")
 def drive(belgian_block_crg):
-    half_track, wheelbase = passenger()
+    half_track, wheelbase, wheels = passenger()
     assert half_track == 0.76
     block_x, block_z = belgian_tracks(belgian_block_crg, half_track)
     classes = [road_class_of(block_x, block_z[:, j]) for j in range(2)]
@@ -97,10 +109,11 @@ def drive(belgian_block_crg):
     sc = scenario("lcpc-plates", length_m=float(x[-1]), speed_kmh=SPEED_KMH)
     meas = simulate_drive(sc, road=road)
     reference = {}
-    for name in VehicleModel("full_car").inputs:  # rear_left, ..., front_right
-        axle, side = name.split("_")
-        position = meas.distance - (wheelbase if axle == "rear" else 0.0)
-        column = z[:, 0 if side == "left" else 1]
+    assert list(wheels) == list(VehicleModel("full_car").inputs)  # rear_left, ..., front_right
+    for name, (side, offset) in wheels.items():
+        assert offset == (wheelbase if name.startswith("rear") else 0.0), (name, offset)
+        position = meas.distance - offset
+        column = z[:, {"left": 0, "right": 1}[side]]
         reference[name] = np.interp(position, x, column)  # held at the ends, like the road
     window = meas.distance >= wheelbase + 1.0
     return meas, reference, window, classes
@@ -159,10 +172,8 @@ def test_best_other_observer_estimates_the_road_under_each_wheel(drive):
 
 
 def test_damaged_shared_file_is_refused_by_the_pipeline(shared_file):
+    """The damaged upstream copy is refused with a clear error naming the file."""
     path = shared_file("opencrg/belgian_block.crg")
-    raw = path.read_bytes()
-    if b"\r\n" in raw[raw.index(b"$$$$"):]:
-        pytest.skip("the shared belgian_block.crg is intact")
     with pytest.raises(DataError, match=r"belgian_block\.crg: .*damaged") as info:
         belgian_tracks(path, 0.76)
     assert str(path) in str(info.value)

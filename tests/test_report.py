@@ -1,5 +1,6 @@
-"""modelgen.report and modelgen.figures: PNGs, the self-contained HTML page, escaping, no-clobber,
-real data without truth, and the figures' labels and zoom resolution.
+"""modelgen.analysis.report and modelgen.analysis.figures: PNGs, the self-contained HTML page,
+escaping, no-clobber, no pyplot, real data without truth, and the figures' labels and zoom
+resolution.
 
 One simulated drive per module (lcpc-plates shortened to 700 m: both plates, at 400 m and 600 m,
 stay on the road) and two observers.
@@ -8,8 +9,10 @@ stay on the road) and two observers.
 from __future__ import annotations
 
 import dataclasses
+import json
 import re
 import struct
+import subprocess
 import sys
 from html.parser import HTMLParser
 
@@ -17,9 +20,7 @@ import numpy as np
 import pytest
 
 import modelgen
-from modelgen.core import Observer
-from modelgen.errors import DataError
-from modelgen.figures import (
+from modelgen.analysis.figures import (
     decimate,
     plot_error_histograms,
     plot_loads,
@@ -27,10 +28,12 @@ from modelgen.figures import (
     plot_psd,
     plot_states,
 )
+from modelgen.analysis.report import FIGURES, write_report
+from modelgen.errors import DataError
+from modelgen.estimation.observer import Observer
 from modelgen.io.atomic import OutputExistsError
 from modelgen.metrics.spectrum import displacement_psd
-from modelgen.report import FIGURES, write_report
-from modelgen.scenarios import wheel_layout
+from modelgen.runtime.core import compiled_geometry
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 DESCRIPTION = 'plates <script>alert("x")</script> & more'
@@ -39,15 +42,14 @@ UNIT = re.compile(r"\(.+\)\s*$")  # a label ending in "(unit)"
 
 @pytest.fixture(scope="module")
 def drive():
-    pyplot_before = "matplotlib.pyplot" in sys.modules
     m = modelgen.scenario("lcpc-plates", length_m=700.0).simulate()
     estimates = {name: Observer(m.vehicle, name).run(m) for name in ("smo1", "hosm")}
-    return m, estimates, pyplot_before
+    return m, estimates
 
 
 @pytest.fixture(scope="module")
 def metrics(drive):
-    _, estimates, _ = drive
+    _, estimates = drive
     values = {"smo1": (2.0134, 0.8765, -0.4321), "hosm": (2.3456, 0.8123, 1.2346)}
     return {"scenario": "lcpc-plates", "seed": 1, "sensors": "paper", "estimators": {
         name: {"rms_mm": rms, "corr": corr, "band_db": {"PO": po, "MO": 0.125, "GO": -0.0625},
@@ -58,7 +60,7 @@ def metrics(drive):
 
 @pytest.fixture(scope="module")
 def report(drive, metrics, tmp_path_factory):
-    m, estimates, _ = drive
+    m, estimates = drive
     out = tmp_path_factory.mktemp("report")
     path = write_report(out, m, estimates, metrics, description=DESCRIPTION)
     return path, path.read_text(encoding="utf-8")
@@ -148,21 +150,42 @@ def test_html_escapes_text(report):
 
 def test_overwrite_is_refused_without_force(report, drive):
     path, page = report
-    m, estimates, _ = drive
+    m, estimates = drive
     before = {p.name: p.read_bytes() for p in path.parent.iterdir()}
     with pytest.raises(OutputExistsError, match="report.html|profile.png"):
         write_report(path.parent, m, estimates)
     assert {p.name: p.read_bytes() for p in path.parent.iterdir()} == before
 
 
-def test_no_pyplot(drive, report):
-    if not drive[2]:
-        assert "matplotlib.pyplot" not in sys.modules
+def test_no_pyplot(tmp_path):
+    """Drawing the figures and writing the report never import pyplot (no GUI backend, no
+    global figure state). Checked in a fresh interpreter: this one may hold pyplot already
+    (imported by another test module or a plugin), which would hide an import by the report."""
+    code = (
+        "import json, sys\n"
+        "import modelgen\n"
+        "from modelgen.analysis.report import FIGURES, write_report\n"
+        "from modelgen.estimation.observer import Observer\n"
+        "m = modelgen.scenario('lcpc-plates', length_m=700.0).simulate()\n"
+        "estimates = {'smo1': Observer(m.vehicle, 'smo1').run(m)}\n"
+        f"path = write_report({str(tmp_path)!r}, m, estimates)\n"
+        "print(json.dumps({'pngs': sorted(p.name for p in path.parent.glob('*.png')),\n"
+        "                  'figures': sorted(FIGURES),\n"
+        "                  'pyplot': 'matplotlib.pyplot' in sys.modules,\n"
+        "                  'figure': 'matplotlib.figure' in sys.modules}))\n"
+    )
+    result = subprocess.run([sys.executable, "-I", "-c", code], capture_output=True, text=True,
+                            timeout=300, check=False)
+    assert result.returncode == 0, result.stderr
+    seen = json.loads(result.stdout.strip().splitlines()[-1])
+    assert seen["pngs"] == seen["figures"]  # the report was drawn ...
+    assert seen["figure"]  # ... with matplotlib (the probe sees its modules) ...
+    assert not seen["pyplot"]  # ... and without pyplot
 
 
 # ------------------------------------------------------------------------------- real data
 def test_no_truth_shows_the_estimates_alone(drive, tmp_path):
-    m, estimates, _ = drive
+    m, estimates = drive
     real = dataclasses.replace(m, truth=None)
     path = write_report(tmp_path, real, estimates)
     page = path.read_text(encoding="utf-8")
@@ -175,11 +198,11 @@ def test_no_truth_shows_the_estimates_alone(drive, tmp_path):
 
 
 def test_no_truth_with_a_reference_profile_and_force(drive, tmp_path):
-    m, estimates, _ = drive
+    m, estimates = drive
     real = dataclasses.replace(m, truth=None)
     # a profilometer-like reference per wheel track on a 5 cm grid of road position
-    params = Observer(m.vehicle).params
-    offsets = np.array([w.offset for w in wheel_layout(m.vehicle, params.values)[0]])
+    obs = Observer(m.vehicle)
+    offsets = compiled_geometry(obs.model, obs.params).offsets
     x = np.arange(0.0, 690.0, 0.05)
     z = np.column_stack([np.interp(x, m.distance - offsets[j], m.truth.u[:, j])
                          for j in range(4)])
@@ -193,7 +216,7 @@ def test_no_truth_with_a_reference_profile_and_force(drive, tmp_path):
 
 
 def test_bad_reference_is_rejected(drive, tmp_path):
-    m, estimates, _ = drive
+    m, estimates = drive
     with pytest.raises(DataError, match="reference"):
         write_report(tmp_path, m, estimates, reference=(np.arange(10.0), np.zeros((10, 3))))
     assert not list(tmp_path.iterdir())
@@ -219,7 +242,7 @@ def _figures(m, estimates):
 
 
 def test_figures_have_titles_labels_with_units_and_legends(drive):
-    m, estimates, _ = drive
+    m, estimates = drive
     for name, fig in _figures(m, estimates).items():
         assert fig._suptitle is not None and fig._suptitle.get_text(), name
         axes = fig.get_axes()
@@ -236,7 +259,7 @@ def test_figures_have_titles_labels_with_units_and_legends(drive):
 
 
 def test_zoom_panels_draw_every_sample_and_long_traces_are_thinned(drive):
-    m, estimates, _ = drive
+    m, estimates = drive
     fig = _figures(m, estimates)["profile"]
     full, zoom = fig.get_axes()[2], fig.get_axes()[-1]
     inside = np.count_nonzero((m.distance >= 398.5) & (m.distance <= 402.5))

@@ -1,4 +1,4 @@
-"""Tests of modelgen.roads and modelgen.obstacles.
+"""Tests of modelgen.world.roads and modelgen.world.obstacles.
 
 Spectral tests use one property of the synthesis: a road of ``length`` L is exactly periodic in
 L with lines on n_k = k / L. Sampled over exactly one period, the rectangular-window periodogram
@@ -19,18 +19,17 @@ import scipy.signal
 import scipy.special
 
 from modelgen.errors import DataError, SpecError
-from modelgen.obstacles import CosineBump, Plate, Pothole, SampledProfile, Step
-from modelgen.roads import (
+from modelgen.metrics.iso8608 import ROAD_CLASSES, iso8608_gd0
+from modelgen.world.obstacles import CosineBump, Plate, Pothole, SampledProfile, Step
+from modelgen.world.roads import (
     DEFAULT_BAND,
-    ROAD_CLASSES,
     Road,
-    iso8608_gd0,
     iso8608_psd,
     iso8608_rms,
     iso8608_road,
     track_coherence,
 )
-from modelgen.wheels import Wheel, four_wheels, travelled_distance, wheel_inputs
+from modelgen.world.wheels import Wheel, four_wheels, travelled_distance, wheel_inputs
 
 N_LO, N_HI = DEFAULT_BAND
 

@@ -10,16 +10,16 @@ import numpy as np
 import pytest
 
 from modelgen.errors import SpecError
-from modelgen.model import load_model
-from modelgen.obstacles import Plate
-from modelgen.roads import iso8608_road
-from modelgen.scenarios import SCENARIOS, scenario, simulate_drive
+from modelgen.model.vehicle import load_model
+from modelgen.world.obstacles import Plate
+from modelgen.world.roads import iso8608_road
+from modelgen.world.scenarios import SCENARIOS, scenario, simulate_drive
 
-# Full car input order (modelgen.vehicles.full_car): rear left, rear right, front left, front
-# right.
+# Full car input order (modelgen.model.vehicles.full_car): rear left, rear right, front left,
+# front right.
 RL, RR, FL, FR = range(4)
 SPEED = 72.0 / 3.6  # m/s, lcpc-plates
-RAMP = 0.05  # m, the plates' default edge ramp (modelgen.obstacles.DEFAULT_RAMP)
+RAMP = 0.05  # m, the plates' default edge ramp (modelgen.world.obstacles.DEFAULT_RAMP)
 # Height of a plate edge, measured as the change of u across the ramp minus the base road's
 # change (trapezoid of its slopes u'/v at the two samples just outside the ramp, d = 0.08 m
 # apart). What is left is the base's d^3/12 z''': ISO 8608 class A has an rms z''' of
@@ -65,7 +65,7 @@ def test_same_scenario_and_seed_is_bit_identical(plates):
     for name, values in plates.channels.items():
         np.testing.assert_array_equal(again.channels[name], values, err_msg=name)
     for field in ("q", "qd", "qdd", "u", "ud", "tyre_forces", "deflections",
-                  "corner_accelerations"):
+                  "corner_accelerations", "body_heights"):
         np.testing.assert_array_equal(getattr(again.truth, field), getattr(plates.truth, field),
                                       err_msg=field)
 
@@ -163,8 +163,12 @@ def test_unknown_scenario_raises():
 
 
 def test_unknown_sensor_suite_raises():
-    with pytest.raises(SpecError, match=r"unknown sensor suite 'lidar'; valid: paper"):
-        scenario("quarter-car", sensors="lidar")
+    # The suites depend on the vehicle (its file may declare its own), so the check is made
+    # when the drive is simulated, before any integration.
+    sc = scenario("quarter-car", sensors="lidar")
+    with pytest.raises(SpecError, match=r"unknown sensor suite 'lidar' for quarter_car; "
+                                        r"valid: paper, instrumented"):
+        sc.simulate()
 
 
 @pytest.mark.parametrize("field, value", [

@@ -1,7 +1,8 @@
 """Sensor suites: channel names and meanings as documented, seeded noise, quantization.
 
-The truth here is synthetic (seeded random arrays in a :class:`~modelgen.simulate.Truth`), so
-each channel can be checked against the quantity its documentation names without a simulation.
+The truth here is synthetic (seeded random arrays in a
+:class:`~modelgen.world.simulation.Truth`), so each channel can be checked against the quantity
+its documentation names without a simulation.
 """
 
 from __future__ import annotations
@@ -10,10 +11,10 @@ import numpy as np
 import pytest
 
 from modelgen.errors import SpecError
-from modelgen.model import load_model
-from modelgen.sensors import measure
-from modelgen.simulate import Truth
-from modelgen.vehicles import VEHICLES
+from modelgen.model.library import VEHICLES
+from modelgen.model.vehicle import load_model
+from modelgen.world.sensors import measure
+from modelgen.world.simulation import Truth
 
 N_LONG = 100_000  # samples: the sample std of N normal draws has relative sd 1/sqrt(2N) = 0.22 %
 
@@ -51,7 +52,8 @@ def documented_sigma(name: str) -> float:
 
 
 def fake_truth(vehicle: str, n: int, seed: int = 0) -> Truth:
-    """Seeded random arrays with the shapes of a Truth of ``vehicle``."""
+    """Seeded random arrays with the shapes of a Truth of ``vehicle``; the body heights are,
+    as documented, the wheel heights plus the deflections."""
     model = load_model(vehicle)
     n_q, n_u = len(model.coordinates), len(model.inputs)
     rng = np.random.default_rng(seed)
@@ -59,8 +61,11 @@ def fake_truth(vehicle: str, n: int, seed: int = 0) -> Truth:
     def r(m: int) -> np.ndarray:
         return rng.normal(0.0, 0.01, (n, m))
 
-    return Truth(np.arange(n) * 1e-3, r(n_q), r(n_q), r(n_q), r(n_u), r(n_u), r(n_u), r(n_u),
-                 r(n_u))
+    q, qd, qdd, u, ud, forces, deflections, corner = (
+        r(n_q), r(n_q), r(n_q), r(n_u), r(n_u), r(n_u), r(n_u), r(n_u))
+    body = q[:, list(model.wheel_rows)] + deflections
+    return Truth(np.arange(n) * 1e-3, q, qd, qdd, u, ud, forces, deflections, corner, body,
+                 model.inputs)
 
 
 @pytest.fixture(scope="module", params=VEHICLES)
@@ -71,7 +76,7 @@ def long_truth(request):
 @pytest.mark.parametrize("vehicle", VEHICLES)
 @pytest.mark.parametrize("suite", ["paper", "instrumented"])
 def test_channel_names_are_as_documented(vehicle, suite):
-    channels, sigmas = measure(vehicle, suite, fake_truth(vehicle, 10), seed=1)
+    channels, sigmas = measure(load_model(vehicle), suite, fake_truth(vehicle, 10), seed=1)
     expected = PAPER[vehicle] if suite == "paper" else instrumented(vehicle)
     assert tuple(channels) == expected
     assert tuple(sigmas) == expected
@@ -82,8 +87,8 @@ def test_noise_free_channels_are_the_documented_quantities(vehicle):
     model = load_model(vehicle)
     truth = fake_truth(vehicle, 50)
     coords = model.coordinates
-    paper, _ = measure(vehicle, "paper", truth, seed=1, noise=0)
-    inst, sig = measure(vehicle, "instrumented", truth, seed=1, noise=0.0)
+    paper, _ = measure(model, "paper", truth, seed=1, noise=0)
+    inst, sig = measure(model, "instrumented", truth, seed=1, noise=0.0)
     assert set(sig.values()) == {0.0}
     if vehicle == "half_tractor":
         expected = {"q1_m": truth.deflections[:, 0], "q2_m": truth.deflections[:, 1],
@@ -115,8 +120,8 @@ def test_noise_sigma_matches_the_documented_default(long_truth, suite):
     # sampling luck does not. The mean is within 5 sigma / sqrt(N) of zero; two channels'
     # noises are uncorrelated within 5 / sqrt(N).
     vehicle, truth = long_truth
-    clean, _ = measure(vehicle, suite, truth, seed=7, noise=0)
-    noisy, sigmas = measure(vehicle, suite, truth, seed=7)
+    clean, _ = measure(load_model(vehicle), suite, truth, seed=7, noise=0)
+    noisy, sigmas = measure(load_model(vehicle), suite, truth, seed=7)
     noises = []
     for name, values in noisy.items():
         sigma = documented_sigma(name)
@@ -132,10 +137,10 @@ def test_noise_sigma_matches_the_documented_default(long_truth, suite):
 
 def test_noise_scale_and_per_channel_sigma(long_truth):
     vehicle, truth = long_truth
-    clean, _ = measure(vehicle, "instrumented", truth, seed=3, noise=0)
+    clean, _ = measure(load_model(vehicle), "instrumented", truth, seed=3, noise=0)
     name = f"laser_{WHEELS[vehicle][0]}_m"
-    scaled, s2 = measure(vehicle, "instrumented", truth, seed=3, noise=2.5)
-    custom, s3 = measure(vehicle, "instrumented", truth, seed=3, noise={name: 1e-3})
+    scaled, s2 = measure(load_model(vehicle), "instrumented", truth, seed=3, noise=2.5)
+    custom, s3 = measure(load_model(vehicle), "instrumented", truth, seed=3, noise={name: 1e-3})
     for ch in clean:
         assert s2[ch] == 2.5 * documented_sigma(ch)
         assert np.std(scaled[ch] - clean[ch]) == pytest.approx(s2[ch], rel=0.03)
@@ -145,9 +150,9 @@ def test_noise_scale_and_per_channel_sigma(long_truth):
 
 def test_same_seed_is_bit_identical_other_seed_differs():
     truth = fake_truth("full_car", 2000)
-    a, _ = measure("full_car", "instrumented", truth, seed=11)
-    b, _ = measure("full_car", "instrumented", truth, seed=11)
-    c, _ = measure("full_car", "instrumented", truth, seed=12)
+    a, _ = measure(load_model("full_car"), "instrumented", truth, seed=11)
+    b, _ = measure(load_model("full_car"), "instrumented", truth, seed=11)
+    c, _ = measure(load_model("full_car"), "instrumented", truth, seed=12)
     for name in a:
         np.testing.assert_array_equal(a[name], b[name])
         assert not np.any(a[name] == c[name]), name
@@ -156,8 +161,8 @@ def test_same_seed_is_bit_identical_other_seed_differs():
 def test_quantization_puts_values_on_the_grid():
     truth = fake_truth("quarter_car", 5000)
     steps = {"z_u_m": 1e-4, "z_s_m": 2.5e-5}
-    raw, _ = measure("quarter_car", "paper", truth, seed=5)
-    q, _ = measure("quarter_car", "paper", truth, seed=5, quantization=steps)
+    raw, _ = measure(load_model("quarter_car"), "paper", truth, seed=5)
+    q, _ = measure(load_model("quarter_car"), "paper", truth, seed=5, quantization=steps)
     for name, step in steps.items():
         k = q[name] / step
         # Values are integers x step, up to the one rounding of the product (1e-12 of k).
@@ -165,26 +170,27 @@ def test_quantization_puts_values_on_the_grid():
         # Rounding happens after the noise: within half a step of the unquantized value.
         assert np.abs(q[name] - raw[name]).max() <= step / 2 * (1 + 1e-12)
         assert len(np.unique(np.round(k))) > 10
-    only, _ = measure("quarter_car", "paper", truth, seed=5, quantization={"z_u_m": 1e-4})
+    only, _ = measure(load_model("quarter_car"), "paper", truth, seed=5,
+                      quantization={"z_u_m": 1e-4})
     np.testing.assert_array_equal(only["z_s_m"], raw["z_s_m"])
 
 
 def test_noise_zero_gives_the_exact_truth():
     truth = fake_truth("half_tractor", 100)
-    channels, sigmas = measure("half_tractor", "instrumented", truth, seed=9, noise=0)
+    channels, sigmas = measure(load_model("half_tractor"), "instrumented", truth, seed=9, noise=0)
     np.testing.assert_array_equal(channels["defl_left_m"], truth.deflections[:, 0])
     np.testing.assert_array_equal(channels["acc_body_right_mps2"],
                                   truth.corner_accelerations[:, 1])
-    zero_map, _ = measure("half_tractor", "paper", truth, seed=9,
+    zero_map, _ = measure(load_model("half_tractor"), "paper", truth, seed=9,
                           noise={"q1_m": 0.0, "q2_m": 0.0, "theta_rad": 0.0, "acc_z_mps2": 0.0})
     np.testing.assert_array_equal(zero_map["q1_m"], truth.deflections[:, 0])
     np.testing.assert_array_equal(zero_map["acc_z_mps2"], truth.qdd[:, 2])
 
 
 def test_unknown_suite_raises():
-    with pytest.raises(SpecError, match=r"unknown sensor suite 'lidar'; valid: paper, "
-                                        r"instrumented"):
-        measure("quarter_car", "lidar", fake_truth("quarter_car", 10), seed=1)
+    with pytest.raises(SpecError, match=r"unknown sensor suite 'lidar' for quarter_car; "
+                                        r"valid: paper, instrumented"):
+        measure(load_model("quarter_car"), "lidar", fake_truth("quarter_car", 10), seed=1)
 
 
 @pytest.mark.parametrize("kwargs", [
@@ -194,10 +200,11 @@ def test_unknown_suite_raises():
 ])
 def test_unknown_channel_raises_listing_the_valid_ones(kwargs):
     with pytest.raises(SpecError, match=r"unknown channel\(s\) \['z_w_m'\].*has: z_u_m, z_s_m"):
-        measure("quarter_car", "paper", fake_truth("quarter_car", 10), seed=1, **kwargs)
+        measure(load_model("quarter_car"), "paper", fake_truth("quarter_car", 10), seed=1, **kwargs)
 
 
 @pytest.mark.parametrize("noise", [-1.0, {"z_s_m": -1e-4}, {"z_s_m": float("nan")}])
 def test_bad_sigma_raises(noise):
     with pytest.raises(SpecError, match=r"noise sigma for z_[us]_m must be >= 0"):
-        measure("quarter_car", "paper", fake_truth("quarter_car", 10), seed=1, noise=noise)
+        measure(load_model("quarter_car"), "paper", fake_truth("quarter_car", 10), seed=1,
+                noise=noise)

@@ -3,7 +3,8 @@
 References: the linear ODE's exact solution (steady state from ``LinearModel.frequency_response``
 plus the transient from ``scipy.linalg.expm``), Newton's second law for the vertical forces, the
 static equilibrium, finite differences, and RK4's own convergence when the sub-step is halved.
-Road inputs are sums of sinusoids written here (not :mod:`modelgen.roads`), so u and u' are exact.
+Road inputs are sums of sinusoids written here (not :mod:`modelgen.world.roads`), so u and u' are
+exact.
 """
 
 from __future__ import annotations
@@ -13,12 +14,10 @@ import pytest
 from scipy.linalg import expm
 
 from modelgen.errors import SpecError
-from modelgen.model import load_model
-from modelgen.simulate import Truth, integrate
-from modelgen.vehicles import VEHICLES
+from modelgen.model.library import VEHICLES
+from modelgen.model.vehicle import load_model
+from modelgen.world.simulation import Truth, integrate
 
-PARAMS = {"quarter_car": "passenger", "half_tractor": "tractor", "full_car": "passenger",
-          "full_car_7dof": "passenger"}
 #: (mass parameter, coordinate) of every body moving vertically, for the momentum balance.
 MASSES = {
     "quarter_car": [("m_u", "z_u"), ("m_s", "z_s")],
@@ -32,9 +31,9 @@ DT = 1e-3  # s, the scenarios' 1 kHz
 
 @pytest.fixture(scope="module", params=VEHICLES)
 def vehicle(request):
-    """(name, model, parameter set) of each vehicle with its built-in parameters."""
+    """(name, model, parameter set) of each vehicle with its default built-in parameters."""
     model = load_model(request.param)
-    return request.param, model, model.load_parameters(PARAMS[request.param])
+    return request.param, model, model.load_parameters(model.default_parameter_set())
 
 
 def sinusoids(n_u: int, n: int, seed: int, f_lo: float, f_hi: float, peak: float,

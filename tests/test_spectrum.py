@@ -8,6 +8,7 @@ from numpy.testing import assert_allclose
 
 from modelgen.errors import DataError, SpecError
 from modelgen.metrics import spectrum as sp
+from modelgen.metrics.iso8608 import iso8608_class, iso8608_gd0
 
 
 def iso_road(seed: int, gd_n0: float, length: float = 2000.0, dx: float = 0.05):
@@ -35,7 +36,7 @@ def test_psd_is_a_one_sided_density_in_cubic_metres():
 
 @pytest.mark.parametrize("index, letter", list(enumerate("ABCDEFGH")))
 def test_iso_class_recovered(index, letter):
-    gd = sp.class_gd_n0(letter)
+    gd = iso8608_gd0(letter)
     x, z = iso_road(index, gd)
     fit = sp.fit_iso8608(sp.displacement_psd(x, z))
     assert fit.iso_class == letter
@@ -49,13 +50,13 @@ def test_iso_class_recovered(index, letter):
 
 def test_class_limits_and_means():
     assert_allclose(sp.OCTAVE_CENTRES[[0, 4, 8]], [0.01104854, 0.1767767, 2.8284271], rtol=1e-6)
-    assert [sp.iso8608_class(v * 1e-6) for v in (1, 31.9, 32.1, 127, 129, 131071, 131073, 1e7)] \
+    assert [iso8608_class(v * 1e-6) for v in (1, 31.9, 32.1, 127, 129, 131071, 131073, 1e7)] \
         == list("AABBCGHH")
-    assert sp.class_gd_n0("c") == pytest.approx(256e-6)
+    assert iso8608_gd0("c") == pytest.approx(256e-6)
     with pytest.raises(SpecError, match="class"):
-        sp.class_gd_n0("Z")
+        iso8608_gd0("Z")
     with pytest.raises(DataError, match="positive"):
-        sp.iso8608_class(0.0)
+        iso8608_class(0.0)
 
 
 @pytest.mark.parametrize("preset, wavelengths", [("po-mo-go", (1.4, 5.6, 22.5)),

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from modelgen.casadi_model import casadi_model
+from modelgen.codegen.casadi_model import casadi_model
+from modelgen.codegen.sympy_casadi import ConversionError, SympyToCasadi
 from modelgen.errors import SpecError
-from modelgen.model import load_model
-from modelgen.sympy_casadi import ConversionError, SympyToCasadi
-from modelgen.vehicles import VEHICLES
+from modelgen.model.library import VEHICLES
+from modelgen.model.vehicle import load_model
 
 RTOL = 1e-14  # double evaluation of a short sum/product against a 30-40 digit reference
 
@@ -161,19 +161,26 @@ def test_memo_reuses_nodes_across_calls(xyz):
 
 @pytest.fixture(scope="module", params=VEHICLES)
 def vehicle_case(request):
-    """Symbolic expressions, their CasADi conversion and seeded random evaluation points."""
+    """Symbolic expressions, their CasADi conversion and seeded random evaluation points.
+
+    The geometry column is, in order, the tyre offsets, the track signs (+1 left, -1 right),
+    the track width, the deflection Jacobian at rest (row-major) and the wheel rows."""
     name = request.param
     model = load_model(name)
-    d, e = model.definition, model.equations
+    d, e, g = model.definition, model.equations, model.symbolic_geometry
     s = d.symbols
     p = [s.p[n] for n in model.parameter_names]
+    tyres = {t.input: t for t in d.tyres}
+    signs = [{"left": 1, "right": -1}[track] for track in g["tracks"]]
     exprs = {
         "mass_matrix": e.mass_matrix, "forcing": e.forcing,
         "M": e.M, "B": e.B, "K": e.K, "C": e.C, "D": e.D,
         "deflections": sp.Matrix(list(d.deflections)),
-        "static_loads": sp.Matrix([t.static_load for t in d.tyres]),
+        "static_loads": sp.Matrix([tyres[n].static_load for n in model.inputs]),
+        "geometry": sp.Matrix([*g["offsets"], *signs, g["track_width"],
+                               *g["deflection_jacobian"], *model.wheel_rows]),
     }
-    cm = casadi_model(name)
+    cm = casadi_model(model)
     fn = ca.Function("all", [ca.vertcat(cm.q, cm.qd, cm.u, cm.ud, cm.p)],
                      [getattr(cm, k) for k in exprs])
     ref = sp.lambdify([*s.q, *s.qd, *s.u, *s.ud, *p], list(exprs.values()), "mpmath")

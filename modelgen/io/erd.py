@@ -286,8 +286,11 @@ def write_erd(path: str | os.PathLike[str], profile: ErdProfile, *, force: bool 
 
 
 def profile_from_arrays(dx: float, channels: Mapping[str, np.ndarray], *, x0: float = 0.0,
-                        units: str = "mm", title: str = "") -> ErdProfile:
-    """Build an :class:`ErdProfile` from SI arrays, every channel stored in ``units``."""
+                        units: str = "mm", title: str = "",
+                        header_lines: list[str] | None = None) -> ErdProfile:
+    """Build an :class:`ErdProfile` from SI arrays, every channel stored in ``units``;
+    ``header_lines`` are written verbatim before ``END``."""
     return ErdProfile(dx=float(dx), channels={k: np.asarray(v, dtype=np.float64)
                                               for k, v in channels.items()},
-                      x0=float(x0), units=dict.fromkeys(channels, units), title=title)
+                      x0=float(x0), units=dict.fromkeys(channels, units), title=title,
+                      header_lines=list(header_lines or []))

@@ -5,60 +5,43 @@ NumPy/SciPy only; never imports the observers, SymPy or CasADi. See ``docs/metri
 
 from __future__ import annotations
 
-from modelgen.metrics.iri import (
-    IriResult,
-    golden_car_matrices,
-    half_car_roughness_index,
-    international_roughness_index,
-    iri_segments,
-    mean_roughness_index,
-)
-from modelgen.metrics.loads import (
-    TyreLoads,
-    axle_load_transfer,
-    load_transfer_ratio,
-    peak_load_transfer,
-    static_wheel_loads,
-    tyre_forces,
-)
-from modelgen.metrics.spectrum import (
-    WAVEBANDS,
-    Iso8608Fit,
-    Psd,
-    band_difference_db,
-    bandpass,
-    displacement_psd,
-    distance_to_time,
-    fit_iso8608,
-    iso8608_class,
-    octave_bands,
-    time_to_distance,
-    waveband_energies,
-)
+from importlib import import_module
 
-__all__ = [
-    "WAVEBANDS",
-    "IriResult",
-    "Iso8608Fit",
-    "Psd",
-    "TyreLoads",
-    "axle_load_transfer",
-    "band_difference_db",
-    "bandpass",
-    "displacement_psd",
-    "distance_to_time",
-    "fit_iso8608",
-    "golden_car_matrices",
-    "half_car_roughness_index",
-    "international_roughness_index",
-    "iri_segments",
-    "iso8608_class",
-    "load_transfer_ratio",
-    "mean_roughness_index",
-    "octave_bands",
-    "peak_load_transfer",
-    "static_wheel_loads",
-    "time_to_distance",
-    "tyre_forces",
-    "waveband_energies",
-]
+#: Public name -> the module defining it (imported on first use: the spectra need SciPy's
+#: signal package, slow to import).
+_LAZY = {
+    "IriResult": "modelgen.metrics.iri",
+    "Iso8608Fit": "modelgen.metrics.spectrum",
+    "Psd": "modelgen.metrics.spectrum",
+    "TyreLoads": "modelgen.metrics.loads",
+    "WAVEBANDS": "modelgen.metrics.spectrum",
+    "axle_load_transfer": "modelgen.metrics.loads",
+    "band_difference_db": "modelgen.metrics.spectrum",
+    "bandpass": "modelgen.metrics.spectrum",
+    "displacement_psd": "modelgen.metrics.spectrum",
+    "distance_to_time": "modelgen.metrics.spectrum",
+    "fit_iso8608": "modelgen.metrics.spectrum",
+    "golden_car_matrices": "modelgen.metrics.iri",
+    "half_car_roughness_index": "modelgen.metrics.iri",
+    "international_roughness_index": "modelgen.metrics.iri",
+    "iri_segments": "modelgen.metrics.iri",
+    "iso8608_class": "modelgen.metrics.iso8608",
+    "iso8608_gd0": "modelgen.metrics.iso8608",
+    "load_transfer_ratio": "modelgen.metrics.loads",
+    "mean_roughness_index": "modelgen.metrics.iri",
+    "octave_bands": "modelgen.metrics.spectrum",
+    "peak_load_transfer": "modelgen.metrics.loads",
+    "static_wheel_loads": "modelgen.metrics.loads",
+    "time_to_distance": "modelgen.metrics.spectrum",
+    "tyre_forces": "modelgen.metrics.loads",
+    "waveband_energies": "modelgen.metrics.spectrum",
+}
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        return getattr(import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'modelgen.metrics' has no attribute {name!r}")
+
+
+__all__ = sorted(_LAZY)

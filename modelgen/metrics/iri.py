@@ -32,7 +32,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from modelgen.errors import DataError, SpecError
-from modelgen.profile_text import ProfileWarning, as_profile
+from modelgen.io.profile_text import ProfileWarning, as_profile
 
 K1, K2, C, MU = 653.0, 63.3, 6.0, 0.15
 SPEED = 80.0 / 3.6  #: m/s
@@ -250,7 +250,7 @@ def iri_segments(distance, elevation, segment_length: float = 100.0, *, start: f
     Raises
     ------
     DataError
-        Invalid profile (:func:`~modelgen.profile_text.as_profile`), or shorter than 11 m or than
+        Invalid profile (:func:`~modelgen.io.profile_text.as_profile`), or shorter than 11 m or than
         one segment. SpecError: non-positive length or step, start outside, unknown integration.
 
     Warns

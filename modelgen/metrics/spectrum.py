@@ -23,11 +23,9 @@ from scipy import signal
 from scipy.integrate import cumulative_trapezoid
 
 from modelgen.errors import DataError, SpecError
-from modelgen.profile_text import as_profile
+from modelgen.io.profile_text import as_profile
+from modelgen.metrics.iso8608 import ISO_BAND, N0, iso8608_class
 
-N0 = 0.1  #: cycles/m, ISO 8608 reference spatial frequency
-ISO_BAND = (0.011, 2.83)  #: cycles/m, ISO 8608 fit range
-ISO_CLASSES = "ABCDEFGH"
 OCTAVE_CENTRES = np.sqrt(2.0) * 2.0 ** np.arange(-7, 2)  #: cycles/m, 0.0110 ... 2.83
 
 #: Waveband presets, (name, shortest wavelength m, longest wavelength m): short/medium/long waves.
@@ -131,21 +129,6 @@ def octave_bands(psd: Psd, centres=OCTAVE_CENTRES, band: tuple[float, float] | N
         if sel.any():
             out[i] = weighted[sel].mean()
     return out
-
-
-def iso8608_class(gd_n0: float) -> str:
-    """ISO 8608 class letter of G_d(n0) [m^3]."""
-    if not gd_n0 > 0:
-        raise DataError(f"G_d(n0) must be positive, got {gd_n0} m^3")
-    k = int(np.floor(np.log(gd_n0 / 32e-6) / np.log(4.0))) + 1
-    return ISO_CLASSES[min(max(k, 0), 7)]
-
-
-def class_gd_n0(letter: str) -> float:
-    """Geometric-mean G_d(n0) [m^3] of an ISO 8608 class A..H."""
-    if len(letter) != 1 or letter.upper() not in ISO_CLASSES:
-        raise SpecError(f"ISO 8608 class must be one of {', '.join(ISO_CLASSES)}, got {letter!r}")
-    return 16e-6 * 4.0 ** ISO_CLASSES.index(letter.upper())
 
 
 def fit_iso8608(psd: Psd, *, band: tuple[float, float] = ISO_BAND,

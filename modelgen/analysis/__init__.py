@@ -1,0 +1,1 @@
+"""Analysis: accuracy against the truth, figures, the HTML report and the benchmarks."""

@@ -1,0 +1,314 @@
+"""``modelgen bench speed``: nanoseconds per sample of the compiled core, side by side.
+
+For each observer of one vehicle (default ``full_car``, every method and scheme) five ways of
+running the same generated step function over the same samples are timed, each the best of
+``--repeat`` runs:
+
+``extension_run``    ``modelgen._core.run`` over N samples (the batch call ``Observer`` makes),
+                     alternating with the C loop so both see the same machine state.
+``c_loop``           a plain C loop (``benchmarks/c_loop.c``) over the same generated file,
+                     compiled now with the extension's flags (Python's CFLAGS and CCSHARED, then
+                     cext/flags.txt) and timed inside C: the floor.
+``casadi_vm``        the CasADi Function's ``mapaccum`` over the samples, in CasADi's virtual
+                     machine (inputs converted to DM before timing).
+``numpy_oracle``  the NumPy oracle's step (:mod:`modelgen.observers.oracle`), one Python call
+                     per sample, over a few thousand samples.
+``python_step``      ``_core.run`` called from Python with N = 1, per sample.
+
+The samples are the vehicle's benchmark scenario's measured coordinates (lcpc-plates for the
+cars, simulated over 200 m, then mirrored end to end up to N samples so the signal stays
+continuous). Ratios are reported against the goals:
+the batch run within 1.2x of the C loop, at least 40x faster than CasADi's VM and 500x faster
+than the oracle, and about 150 ns or less per full-car sample. Timings are measured, never
+asserted: compare ratios from one run on one machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from modelgen.observers.methods import METHODS, SCHEMES
+
+ROOT = Path(__file__).resolve().parents[3]
+C_LOOP = ROOT / "benchmarks" / "c_loop.c"
+GENERATED = ROOT / "generated"
+GOALS = {"extension_vs_c_loop_max": 1.2, "casadi_vm_vs_extension_min": 40.0,
+         "numpy_oracle_vs_extension_min": 500.0, "extension_ns_full_car_max": 150.0}
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``modelgen bench speed``."""
+    parser = subparsers.add_parser(
+        "speed", help="ns per sample: batch run, C loop, CasADi VM, NumPy oracle, per call",
+        description=__doc__.split("\n\n")[0])
+    parser.add_argument("--samples", type=int, default=1_000_000,
+                        help="samples of the batch run and the C loop (default 1e6)")
+    parser.add_argument("--vm-samples", type=int, default=20_000,
+                        help="samples of CasADi's VM (default 2e4)")
+    parser.add_argument("--oracle-samples", type=int, default=2_000,
+                        help="samples of the NumPy oracle (default 2000)")
+    parser.add_argument("--vehicle", default="full_car")
+    parser.add_argument("--observer", action="append", metavar="METHOD/SCHEME",
+                        help="only these (repeatable), e.g. sta/implicit; default all")
+    parser.add_argument("--repeat", type=int, default=5, help="best of this many (default 5)")
+    parser.add_argument("--json", action="store_true", help="print the results as JSON")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Measure and print; returns the exit code."""
+    from modelgen.errors import SpecError
+
+    observers = args.observer or [f"{m}/{s}" for m in METHODS for s in SCHEMES]
+    for name in observers:
+        method, _, scheme = name.partition("/")
+        if method not in METHODS or scheme not in SCHEMES:
+            raise SpecError(f"--observer {name!r}: expected METHOD/SCHEME with METHOD in "
+                            f"{', '.join(METHODS)} and SCHEME in {', '.join(SCHEMES)}")
+    for flag in ("samples", "vm_samples", "oracle_samples", "repeat"):
+        if getattr(args, flag) < 1:
+            raise SpecError(f"--{flag.replace('_', '-')} must be >= 1")
+    results = measure(args.vehicle, observers, args.samples, args.vm_samples,
+                      args.oracle_samples, args.repeat)
+    print(json.dumps(results, indent=2) if args.json else table(results))
+    return 0
+
+
+# ------------------------------------------------------------------ inputs
+def samples(vehicle: str, n: int) -> tuple[np.ndarray, float, float]:
+    """The benchmark's measurement: a scenario's coordinates, mirrored end to end.
+
+    Parameters
+    ----------
+    vehicle : str
+        A vehicle: its first named scenario (lcpc-plates for the full car), else a class C
+        road at 72 km/h; seed 1, 200 m.
+    n : int
+        Samples wanted.
+
+    Returns
+    -------
+    Y : ndarray, (n, n_q)
+        Measured coordinates, m or rad, C-contiguous.
+    dt : float
+        Sample interval, s.
+    speed : float
+        Mean speed, m/s.
+    """
+    from dataclasses import replace
+
+    from modelgen.estimation.observer import Observer
+    from modelgen.world.scenarios import SCENARIOS, Scenario
+
+    sc = next((s for s in SCENARIOS.values() if s.vehicle == vehicle),
+              Scenario("bench", vehicle, None, 72.0, 1000.0, 200.0, "C"))
+    m = replace(sc, seed=1, length_m=200.0).simulate()
+    Y = Observer(vehicle, "sta", "implicit").measured(m)
+    period = np.vstack([Y, Y[-2:0:-1]])
+    reps = -(-n // len(period))
+    return np.ascontiguousarray(np.tile(period, (reps, 1))[:n]), m.dt, float(np.mean(m.speed))
+
+
+# ------------------------------------------------------------------ the C loop
+def build_flags() -> list[str]:
+    """The extension's compile flags: Python's CFLAGS and CCSHARED, then ``cext/flags.txt``."""
+    from modelgen.codegen.compile import compile_flags
+
+    return compile_flags()
+
+
+def c_loop_library(symbol: str, source: Path, workdir: Path, single: bool) -> ctypes.CDLL:
+    """Compile benchmarks/c_loop.c with one generated observer file into a shared library.
+
+    Parameters
+    ----------
+    symbol : str
+        The step function's symbol, e.g. ``mg_full_car_sta_implicit``.
+    source : Path
+        Its generated ``.c`` file.
+    workdir : Path
+        Where the library is written.
+    single : bool
+        A float (``_f32``) file.
+
+    Returns
+    -------
+    ctypes.CDLL
+        With ``mg_c_loop`` returning the elapsed ns (see benchmarks/c_loop.c).
+    """
+    from modelgen.codegen.compile import compiler
+
+    out = workdir / f"lib{symbol}.so"
+    cmd = [*compiler(), *build_flags(), "-shared", f"-DMG_STEP={symbol}",
+           *(["-DMG_FLOAT"] if single else []), str(C_LOOP), str(source), "-o", str(out), "-lm"]
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    lib = ctypes.CDLL(str(out))
+    lib.mg_c_loop.restype = ctypes.c_double
+    return lib
+
+
+def time_c_loop(lib: ctypes.CDLL, x0, Y, p, dt, X, OUT, nc: int, repeat: int) -> float:
+    """Best of ``repeat`` C loops over Y (N, ny) into X (N, nx) and OUT (N, nout), ns/sample."""
+    ptr = ctypes.POINTER(ctypes.c_double)
+    args = [a.ctypes.data_as(ptr) for a in (x0, Y, p)]
+    best = np.inf
+    for _ in range(repeat):
+        elapsed = lib.mg_c_loop(*args, ctypes.c_double(dt), ctypes.c_longlong(len(Y)),
+                                X.shape[1], Y.shape[1], OUT.shape[1], nc,
+                                X.ctypes.data_as(ptr), OUT.ctypes.data_as(ptr))
+        if elapsed < 0:
+            raise RuntimeError(f"the C loop failed ({elapsed})")
+        best = min(best, elapsed)
+    return best / len(Y)
+
+
+# ------------------------------------------------------------------ the measurements
+def _best(fn, repeat: int) -> float:
+    best = np.inf
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def measure(vehicle: str, observers: list[str], n: int, n_vm: int, n_ref: int,
+            repeat: int) -> dict[str, Any]:
+    """Every timing of every observer, ns per sample, with the ratios and the goals.
+
+    Parameters
+    ----------
+    vehicle : str
+    observers : list of str
+        ``"method/scheme"`` names.
+    n, n_vm, n_ref : int
+        Samples of the batch run and C loop, of CasADi's VM, of the NumPy oracle.
+    repeat : int
+        Each timing is the best of this many runs.
+
+    Returns
+    -------
+    dict
+        The JSON layout of benchmarks/README.md.
+    """
+    Y, dt, speed = samples(vehicle, max(n, n_vm, n_ref))
+    results: dict[str, Any] = {"vehicle": vehicle, "samples": n, "vm_samples": n_vm,
+                               "oracle_samples": n_ref, "repeat": repeat,
+                               "c_flags": build_flags(), "goals": GOALS, "observers": {}}
+    with tempfile.TemporaryDirectory(prefix="modelgen-bench-") as tmp:
+        for name in observers:
+            method, _, scheme = name.partition("/")
+            results["observers"][name] = measure_observer(
+                vehicle, method, scheme, Y, dt, speed, (n, n_vm, n_ref), repeat, Path(tmp))
+    return results
+
+
+def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: float,
+                     speed: float, counts: tuple[int, int, int], repeat: int,
+                     workdir: Path) -> dict[str, Any]:
+    """The five timings of one observer (ns per sample), its ratios and operation counts."""
+    from modelgen.codegen.observers.step import step_function, vm_runner
+    from modelgen.estimation.observer import Observer
+    from modelgen.model.vehicle import load_model
+    from modelgen.observers.oracle import step as oracle_step
+
+    n, n_vm, n_ref = counts
+    ob = Observer(vehicle, method, scheme, dt=dt, speed=speed)
+    _core = ob.core
+    info = _core.info(ob.core_name)
+    p = ob.parameter_vector(ob.design(dt, speed)["gains"], speed)
+    Yn = Y[:n]
+    x0 = ob.initial_state(Yn[0])
+    X, OUT = np.empty((n, info["nx"])), np.empty((n, info["nout"]))
+    ns: dict[str, float | None] = {"extension_run": np.inf, "c_loop": None}
+    f = step_function(vehicle, method, scheme)
+    source = GENERATED / vehicle / f"{f.name().removeprefix('mg_')}.c"
+    lib = None
+    if C_LOOP.is_file() and source.is_file():
+        lib = c_loop_library(f.name(), source, workdir, single=False)
+        Xc, OUTc = np.zeros_like(X), np.zeros_like(OUT)
+        ns["c_loop"] = np.inf
+    X.fill(0.0)  # touch every page before timing
+    OUT.fill(0.0)
+    # The batch run and the C loop alternate, so that both see the same machine state.
+    for _ in range(repeat):
+        ns["extension_run"] = min(ns["extension_run"], _best(
+            lambda: _core.run(ob.core_name, x0, Yn, p, dt, X, OUT), 1) / n * 1e9)
+        if lib is not None:
+            ns["c_loop"] = min(ns["c_loop"],
+                               time_c_loop(lib, x0, Yn, p, dt, Xc, OUTc, info["nc"], 1))
+    if lib is not None and not (np.array_equal(Xc, X) and np.array_equal(OUTc, OUT)):
+        raise RuntimeError(f"{ob.core_name}: the C loop and the extension disagree")
+
+    Yv = Y[:n_vm]
+    ns["casadi_vm"] = _best(vm_runner(f, ob.initial_state(Yv[0]), Yv, p, dt), repeat) / n_vm * 1e9
+
+    model = load_model(vehicle)
+
+    def oracle() -> None:
+        x = ob.initial_state(Y[0])
+        for k in range(n_ref):
+            x, _ = oracle_step(method, scheme, x, Y[k], p, dt, model)
+
+    oracle()  # fill the model-matrix caches first
+    ns["numpy_oracle"] = _best(oracle, repeat) / n_ref * 1e9
+
+    X1, OUT1 = np.empty((1, info["nx"])), np.empty((1, info["nout"]))
+    n_py = min(n, 20_000)
+
+    def per_call() -> None:
+        run, core = _core.run, ob.core_name
+        for k in range(n_py):
+            run(core, x0, Y[k:k + 1], p, dt, X1, OUT1)
+
+    ns["python_step"] = _best(per_call, repeat) / n_py * 1e9
+    ext = ns["extension_run"]
+    ratios = {"extension_vs_c_loop": ext / ns["c_loop"] if ns["c_loop"] else None,
+              "casadi_vm_vs_extension": ns["casadi_vm"] / ext,
+              "numpy_oracle_vs_extension": ns["numpy_oracle"] / ext,
+              "python_step_vs_extension": ns["python_step"] / ext}
+    n_c, fast_ops = _split_counts(f)
+    return {"ns_per_sample": ns, "ratios": ratios, "ops_per_step": f.n_instructions(),
+            "ops_per_fast_step": fast_ops, "setup_values": n_c}
+
+
+def _split_counts(f: Any) -> tuple[int, int]:
+    from modelgen.codegen.render import split_parametric
+
+    setup, fast = split_parametric(f)
+    return setup.size1_out(0), fast.n_instructions()
+
+
+def table(results: dict[str, Any]) -> str:
+    """The results as an aligned text table, with the goals below."""
+    cols = ("extension_run", "c_loop", "casadi_vm", "numpy_oracle", "python_step")
+    head = (f"{'observer':20s}" + "".join(f"{c:>16s}" for c in cols)
+            + f"{'ops':>7s}{'ext/C':>8s}{'VM/ext':>8s}{'oracle/ext':>11s}")
+    lines = [f"modelgen bench speed: {results['vehicle']}, ns per sample "
+             f"({results['samples']} samples; VM {results['vm_samples']}, oracle "
+             f"{results['oracle_samples']}; best of {results['repeat']})", head]
+    for name, r in results["observers"].items():
+        ns, q = r["ns_per_sample"], r["ratios"]
+        cells = "".join(f"{ns[c]:16.1f}" if ns[c] is not None else f"{'n/a':>16s}"
+                        for c in cols)
+        c_ratio = f"{q['extension_vs_c_loop']:8.2f}" if q["extension_vs_c_loop"] else \
+            f"{'n/a':>8s}"
+        lines.append(f"{name:20s}{cells}{r['ops_per_step']:7d}{c_ratio}"
+                     f"{q['casadi_vm_vs_extension']:8.0f}"
+                     f"{q['numpy_oracle_vs_extension']:11.0f}")
+    g = results["goals"]
+    lines.append(f"goals: ext/C <= {g['extension_vs_c_loop_max']}, VM/ext >= "
+                 f"{g['casadi_vm_vs_extension_min']:.0f}, oracle/ext >= "
+                 f"{g['numpy_oracle_vs_extension_min']:.0f}, full car <= "
+                 f"{g['extension_ns_full_car_max']:.0f} ns per sample")
+    return "\n".join(lines)
+

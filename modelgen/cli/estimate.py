@@ -1,0 +1,86 @@
+"""``modelgen estimate``: run a compiled observer over a measurement file."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+log = logging.getLogger("modelgen")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``estimate`` sub-command."""
+    from modelgen.observers.methods import METHODS, PRECISIONS, SCHEMES
+
+    p = subparsers.add_parser(
+        "estimate", help="estimate the road under each tyre from a measurement",
+        description="Run a compiled sliding-mode observer over a measurement (.csv or .mf4) "
+        "and write the estimate: .csv (time_s, distance_m, road_<input>_m in m, "
+        "zeta_<input>_N, estimated states) or .erd (road profile per tyre vs distance, mm), "
+        "with the vehicle, parameters, gains and their design in the file's header.")
+    p.add_argument("measurement", type=Path, help="measurement file (.csv or .mf4)")
+    p.add_argument("--vehicle", help="built-in vehicle or vehicle file (.py); default: the "
+                   "file's (a different vehicle file than the one simulated is refused)")
+    p.add_argument("--params", help="parameter set name or TOML file (default: the one the "
+                   "measurement file names)")
+    p.add_argument("--observer", default="sta", choices=METHODS)
+    p.add_argument("--scheme", default="implicit", choices=SCHEMES)
+    p.add_argument("--gains", default="auto", choices=("auto", "paper"),
+                   help="auto (from physics, at the drive's speed and rate) or paper")
+    p.add_argument("--road-class", default="C", help="ISO 8608 class the auto gains assume")
+    p.add_argument("--precision", default="f64", choices=PRECISIONS,
+                   help="arithmetic of the generated variant: double (default) or float as on "
+                   "an ECU")
+    p.add_argument("--baked", action="store_true",
+                   help="run the variant with the default parameter set compiled in")
+    p.add_argument("--out", type=Path, required=True, help="estimate file (.csv or .erd)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Estimate and write; returns the exit code."""
+    from modelgen.errors import DataError
+    from modelgen.estimation.estimate_files import save_estimate
+    from modelgen.estimation.inputs import recorded_parameters, recorded_vehicle
+    from modelgen.estimation.observer import Observer
+    from modelgen.io.atomic import check_writable
+    from modelgen.world.measurement_files import load_measurement
+
+    check_writable(args.out, args.force)
+    where = str(args.measurement)
+    meas = load_measurement(args.measurement)
+    model = recorded_vehicle(meas.metadata, where, args.vehicle)
+    meas.vehicle = model.name
+    params = recorded_parameters(meas.metadata, model, where, args.params)
+    obs = Observer(model, args.observer, args.scheme, args.gains, params,
+                   precision=args.precision, baked=args.baked, road_class=args.road_class)
+    try:
+        est = obs.run(meas, progress=_progress(len(meas), getattr(args, "quiet", False)))
+    except DataError as exc:  # e.g. a channel the observer needs is missing: name the file
+        raise DataError(f"{where}: {exc}") from None
+    save_estimate(args.out, est, model.coordinate_units, force=args.force)
+    log.info("parameters: %s (%s)%s", params.name, params.path,
+             "" if args.params else ", as the measurement file names")
+    log.info("wrote %s: %s-%s on %d samples", args.out, args.observer, args.scheme, len(meas))
+    return 0
+
+
+def _progress(total: int, quiet: bool) -> object:
+    """A progress callback drawing a tqdm bar on a terminal (None: no bar)."""
+    from modelgen.estimation.observer import PROGRESS_CHUNK
+
+    if quiet or not sys.stderr.isatty() or total <= PROGRESS_CHUNK:
+        return None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit="sample", file=sys.stderr)
+
+    def update(done: int) -> None:
+        bar.update(done - bar.n)
+        if done >= total:
+            bar.close()
+
+    return update

@@ -1,0 +1,104 @@
+"""``modelgen simulate``: drive a vehicle over a road and write the sensor measurement."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from dataclasses import replace
+from pathlib import Path
+
+from modelgen.errors import SpecError
+
+log = logging.getLogger("modelgen")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``simulate`` sub-command."""
+    p = subparsers.add_parser(
+        "simulate", help="simulate a drive and write the measurement (csv or mf4)",
+        description="Integrate the vehicle's nonlinear equations over a road and write the "
+        "sensor channels with seeded noise, plus the true road under each tyre "
+        "(true_road_<input>_m). Either a named --scenario, or --vehicle with --class or "
+        "--road. Units: speed km/h, length m, rate Hz.")
+    p.add_argument("--scenario", help="lcpc-plates, tractor-roll or quarter-car")
+    p.add_argument("--vehicle", help="built-in vehicle (see `modelgen models`) or a vehicle "
+                   "file (.py)")
+    p.add_argument("--params", help="parameter set name or TOML file")
+    p.add_argument("--class", dest="road_class", help="ISO 8608 class A-H of a random road")
+    p.add_argument("--road", type=Path, help="two-column profile file (distance m, "
+                   "elevation m; a third column is the right track), or an OpenCRG surface "
+                   "(.crg: the tracks are cut at +-half the vehicle's track width)")
+    p.add_argument("--speed", type=float, help="speed, km/h")
+    p.add_argument("--length", type=float, help="distance driven, m")
+    p.add_argument("--rate", type=float, help="sample rate, Hz")
+    p.add_argument("--sensors", default="paper", help="sensor suite: paper, instrumented, or "
+                   "one the vehicle file declares")
+    p.add_argument("--seed", type=int, default=1, help="seed of road and noise")
+    p.add_argument("--noise", type=float, default=1.0,
+                   help="scale factor on the default noise sigmas (0: noise-free)")
+    p.add_argument("--out", type=Path, required=True, help="measurement file (.csv or .mf4)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Simulate and write; returns the exit code."""
+    from modelgen.io.atomic import check_writable
+    from modelgen.model.vehicle import load_model
+    from modelgen.world.measurement_files import save_measurement
+    from modelgen.world.scenarios import SCENARIOS, Scenario, scenario, simulate_drive
+
+    check_writable(args.out, args.force)
+    if args.scenario:
+        sc = scenario(args.scenario, seed=args.seed, sensors=args.sensors, noise=args.noise)
+    elif args.vehicle:
+        model = load_model(args.vehicle)
+        base = next((s for s in SCENARIOS.values() if s.vehicle == args.vehicle), None)
+        sc = Scenario("custom", args.vehicle, args.params or model.default_parameter_set(),
+                      72.0, 1000.0, 1000.0, "C", seed=args.seed, sensors=args.sensors,
+                      noise=args.noise)
+        if base is not None and not args.params:
+            sc = replace(sc, params=base.params)
+    else:
+        raise SpecError("give --scenario NAME, or --vehicle V with --class C or --road FILE")
+    changes = {k: v for k, v in (("speed_kmh", args.speed), ("length_m", args.length),
+                                 ("rate_hz", args.rate), ("road_class", args.road_class),
+                                 ("params", args.params)) if v is not None}
+    sc = replace(sc, **changes)
+    load_model(sc.vehicle).load_parameters(sc.params)  # a bad --params fails before any output
+    road = _road(args.road, sc) if args.road else None
+    log.info("simulating %s: %s, %.1f km/h, %.0f m at %.0f Hz", sc.name, sc.vehicle,
+             sc.speed_kmh, sc.length_m, sc.rate_hz)
+    meas = simulate_drive(sc, road=road)
+    if road is not None:
+        meas.metadata["road_file"] = str(args.road)
+    save_measurement(args.out, meas, force=args.force)
+    log.info("wrote %s (%d samples, channels %s)", args.out, len(meas), ", ".join(meas.channels))
+    return 0
+
+
+def _road(path: Path, sc: object) -> object:
+    """The Road of a profile file, or of an OpenCRG surface's two wheel tracks.
+
+    A CRG surface is cut at +-half the vehicle's track width (no-data cells filled along the
+    track), both tracks taken relative to their mean start height; beyond the file's ends the
+    road holds its end values.
+    """
+    import numpy as np
+
+    from modelgen.model.vehicle import load_model
+    from modelgen.runtime.core import compiled_geometry
+    from modelgen.world.obstacles import SampledProfile
+    from modelgen.world.roads import Road
+
+    if path.suffix.lower() != ".crg":
+        return Road(SampledProfile.from_file(path, outside="hold"))
+    from modelgen.io.crg import read_crg, track
+
+    surface = read_crg(path)
+    model = load_model(sc.vehicle)  # type: ignore[attr-defined]
+    params = model.load_parameters(sc.params)  # type: ignore[attr-defined]
+    half = compiled_geometry(model, params).track_width / 2
+    (d, left), (_, right) = (track(surface, v, nan_policy="interpolate") for v in (half, -half))
+    z = np.column_stack([left, right])
+    return Road(SampledProfile(d, z - z[0].mean(), outside="hold"))

@@ -1,0 +1,268 @@
+"""Augmented-state Kalman filter (and Rauch-Tung-Striebel smoother) with the road as states.
+
+Model. The vehicle's linearization M q'' + B q' + K q = C u + D u' with the road under each
+tyre given the ISO 8608 first-order shaping filter (per tyre, independent)
+
+    u' = -a u + w,      a = 2 pi n_c v,      E[w(t) w(s)] = q_w delta(t - s),
+    q_w = 2 pi^2 G_d(n0) n0^2 v,
+
+whose displacement PSD G_d(n0) n0^2 / (n^2 + n_c^2) is the ISO 8608 G_d(n0) (n / n0)^-2 above
+the corner n_c (default 0.011 cycles/m, the ISO band's lower end; ``road_model="random-walk"``
+sets n_c = 0, Brownian motion in distance). G_d(n0) is the class mean (metrics.spectrum), v
+the mean speed. Substituting u' in D u' handles the tyre damping exactly: with the state
+x = [q, q', u] (2 n_q + n_u),
+
+    x' = F x + G w,   F = [[0, I, 0], [-M^-1 K, -M^-1 B, M^-1 (C - a D)], [0, 0, -a I]],
+                      G = [[0], [M^-1 D], [I]],
+
+so the white road-rate noise drives both the road states and the wheel accelerations (through
+the tyre damper); the continuous-time covariance of G w is correlated between those rows.
+An optional ``model_noise`` (m/s^2 or rad/s^2 per sqrt(Hz), white) on every acceleration row
+stands for the mismatch between the linearization and the vehicle; it defaults to 0.
+
+Discretization: exact for a sample time dt, Ad = expm(F dt) and
+Qd = integral_0^dt expm(F s) G Q G^T expm(F s)^T ds by Van Loan's block exponential.
+
+Measurement: the observers' y = q (modelgen.estimation.preprocess), y_k = H x_k + v_k, H = [I 0 0],
+R = diag(sigma^2) from the sensor suite's sigmas
+(modelgen.estimation.preprocess.measurement_sigmas).
+
+Filter: steady-state (stationary) Kalman gain from the discrete algebraic Riccati equation,
+P = Ad P Ad^T + Qd - Ad P H^T (H P H^T + R)^-1 H P Ad^T (the predicted covariance),
+K = P H^T (H P H^T + R)^-1. It differs from the time-varying filter only while that one
+converges (on the quarter car, started from 1000 times the stationary covariance: within 2e-4
+of the states' range after 0.1 s, 1e-6 after 1 s; the evaluation skips the first 5 s). Run as
+one matrix-vector product per sample:
+
+    x_k|k = x_k|k-1 + K (y_k - H x_k|k-1),     x_k+1|k = Ad x_k|k.
+
+Smoother (``smooth=True``, "akf-rts"): the stationary RTS smoother, with the filtered covariance
+P_f = (I - K H) P and the constant gain J = P_f Ad^T P^-1,
+
+    x_k|N = x_k|k + J (x_k+1|N - x_k+1|k).
+
+Runtime-safe: NumPy and SciPy only (the linear model comes from the compiled core).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from modelgen.errors import DataError, SpecError
+from modelgen.estimation.baselines import BaselineEstimate
+from modelgen.metrics.iso8608 import N0
+
+Array = NDArray[np.float64]
+ROAD_MODELS = ("iso", "random-walk")
+DEFAULT_CORNER = 0.011  # cycles/m, the ISO 8608 band's lower end (modelgen.world.roads)
+
+
+@dataclass(frozen=True)
+class KalmanModel:
+    """The discrete augmented model and its stationary filter and smoother gains.
+
+    Attributes
+    ----------
+    Ad, Qd : ndarray, (n_x, n_x)
+        State transition and process-noise covariance over one sample.
+    H : ndarray, (n_q, n_x)
+    R : ndarray, (n_q, n_q)
+    P : ndarray, (n_x, n_x)
+        Stationary predicted covariance.
+    K : ndarray, (n_x, n_q)
+        Stationary Kalman gain.
+    J : ndarray, (n_x, n_x)
+        Stationary RTS smoother gain.
+    n_q, n_u : int
+    """
+
+    Ad: Array
+    Qd: Array
+    H: Array
+    R: Array
+    P: Array
+    K: Array
+    J: Array
+    n_q: int
+    n_u: int
+
+
+def road_noise(road_class: str, speed: float, corner: float = DEFAULT_CORNER
+               ) -> tuple[float, float]:
+    """(a 1/s, q_w m^2/s): the shaping filter's pole and white-noise intensity (module doc)."""
+    from modelgen.metrics.iso8608 import iso8608_gd0
+
+    if not (speed > 0 and np.isfinite(speed)):
+        raise SpecError(f"the road model needs a speed > 0 m/s, got {speed!r}")
+    if not (corner >= 0 and np.isfinite(corner)):
+        raise SpecError(f"the road model's corner must be >= 0 cycles/m, got {corner!r}")
+    gd = iso8608_gd0(road_class)
+    return 2 * np.pi * corner * speed, 2 * np.pi**2 * gd * N0**2 * speed
+
+
+def continuous_model(lin: Any, a: float, q_w: float, model_noise: float = 0.0
+                     ) -> tuple[Array, Array]:
+    """F (n_x, n_x) and the continuous noise covariance G Q G^T (n_x, n_x) (module doc)."""
+    M, B, K, C, D = lin.M, lin.B, lin.K, lin.C, lin.D
+    n, m = C.shape
+    Minv = np.linalg.inv(M)
+    F = np.zeros((2 * n + m, 2 * n + m))
+    F[:n, n:2 * n] = np.eye(n)
+    F[n:2 * n, :n] = -Minv @ K
+    F[n:2 * n, n:2 * n] = -Minv @ B
+    F[n:2 * n, 2 * n:] = Minv @ (C - a * D)
+    F[2 * n:, 2 * n:] = -a * np.eye(m)
+    G = np.zeros((2 * n + m, m))
+    G[n:2 * n] = Minv @ D
+    G[2 * n:] = np.eye(m)
+    Qc = q_w * (G @ G.T)
+    Qc[n:2 * n, n:2 * n] += model_noise**2 * np.eye(n)
+    return F, Qc
+
+
+def discretize(F: Array, Qc: Array, dt: float) -> tuple[Array, Array]:
+    """Exact discretization (Ad, Qd) of x' = F x + noise of covariance Qc (Van Loan, 1978)."""
+    from scipy.linalg import expm
+
+    n = F.shape[0]
+    block = np.zeros((2 * n, 2 * n))
+    block[:n, :n], block[:n, n:], block[n:, n:] = -F * dt, Qc * dt, F.T * dt
+    E = expm(block)
+    Ad = E[n:, n:].T
+    Qd = Ad @ E[:n, n:]
+    return Ad, 0.5 * (Qd + Qd.T)
+
+
+def kalman_model(lin: Any, dt: float, speed: float, road_class: str, sigmas: Array, *,
+                 road_model: str = "iso", corner: float = DEFAULT_CORNER,
+                 model_noise: float = 0.0) -> KalmanModel:
+    """Discretize the augmented model and solve for the stationary gains.
+
+    Parameters
+    ----------
+    lin : LinearModel
+    dt : float
+        Sample time (s).
+    speed : float
+        Mean forward speed (m/s).
+    road_class : str
+        ISO 8608 class of the process noise.
+    sigmas : ndarray, (n_q,)
+        Measurement-noise std of y (m or rad); floored at 1e-9 so R stays invertible.
+    road_model : {"iso", "random-walk"}
+    corner : float
+        The shaping filter's corner (cycles/m) for ``road_model="iso"``.
+    model_noise : float
+        White acceleration noise density on every coordinate (SI units / sqrt(Hz)).
+    """
+    from scipy.linalg import solve_discrete_are
+
+    if road_model not in ROAD_MODELS:
+        raise SpecError(f"unknown road model {road_model!r}; valid: {', '.join(ROAD_MODELS)}")
+    if not (model_noise >= 0 and np.isfinite(model_noise)):
+        raise SpecError(f"model_noise must be >= 0, got {model_noise!r}")
+    a, q_w = road_noise(road_class, speed, corner if road_model == "iso" else 0.0)
+    F, Qc = continuous_model(lin, a, q_w, model_noise)
+    Ad, Qd = discretize(F, Qc, dt)
+    n, m = lin.C.shape
+    H = np.zeros((n, 2 * n + m))
+    H[:, :n] = np.eye(n)
+    sig = np.asarray(sigmas, float)
+    if sig.shape != (n,) or not np.all(np.isfinite(sig)):
+        raise DataError(f"measurement sigmas must be {n} finite values, got {sig!r}")
+    R = np.diag(np.maximum(sig, 1e-9) ** 2)
+    # Yaw-like coordinates without stiffness make Qd singular in places; a tiny regularization
+    # keeps the Riccati solver's pencil well posed without changing the gains measurably.
+    P = solve_discrete_are(Ad.T, H.T, Qd + 1e-18 * np.eye(Ad.shape[0]), R)
+    P = 0.5 * (P + P.T)
+    S = H @ P @ H.T + R
+    K = np.linalg.solve(S, H @ P).T
+    Pf = P - K @ H @ P
+    J = np.linalg.solve(P, Ad @ Pf).T  # Pf Ad^T P^-1 (P symmetric)
+    return KalmanModel(Ad, Qd, H, R, P, K, J, n, m)
+
+
+def filter_smooth(km: KalmanModel, Y: Array, x0: Array, smooth: bool) -> tuple[Array, Array]:
+    """Stationary filter (and RTS smoother) over Y (N, n_q); returns (x_filtered, x_output).
+
+    ``x_output`` is the smoothed sequence when ``smooth``, else the filtered one; both (N, n_x).
+    """
+    N = Y.shape[0]
+    I_KH = np.eye(km.Ad.shape[0]) - km.K @ km.H
+    # x_k|k = (I - K H) Ad x_k-1|k-1 + K y_k: one product per sample; K y_k for all k at once.
+    step = I_KH @ km.Ad
+    drive = Y @ km.K.T
+    xf = np.empty((N, km.Ad.shape[0]))
+    x = I_KH @ x0 + drive[0]
+    xf[0] = x
+    for k in range(1, N):
+        x = step @ x + drive[k]
+        xf[k] = x
+    if not smooth:
+        return xf, xf
+    # x_k|N = J x_k+1|N + (x_k|k - J Ad x_k|k), the bracket for all k at once.
+    base = xf - xf @ (km.J @ km.Ad).T
+    xs = np.empty_like(xf)
+    x = xf[-1]
+    xs[-1] = x
+    for k in range(N - 2, -1, -1):
+        x = km.J @ x + base[k]
+        xs[k] = x
+    return xf, xs
+
+
+def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None,
+        road_model: str = "iso", corner: float = DEFAULT_CORNER, model_noise: float = 0.0,
+        params: Any = None, sigmas: Any = None) -> BaselineEstimate:
+    """Road under each tyre by the augmented Kalman filter (``smooth``: with RTS smoothing).
+
+    Parameters
+    ----------
+    measurement : Measurement
+        Any suite :func:`modelgen.estimation.preprocess.measured_coordinates` accepts.
+    smooth : bool
+        Run the RTS smoother after the filter (offline; method name ``akf-rts``).
+    road_class : str, optional
+        Default ``measurement.metadata['road_class']``, else "C".
+    road_model, corner, model_noise
+        See :func:`kalman_model`.
+    params : str or ParameterSet, optional
+        The vehicle's parameter set (default: the measurement's, with ``v`` set to its speed).
+    sigmas : mapping of channel to sigma, optional
+        Default ``measurement.metadata['noise_sigma']``.
+
+    Returns
+    -------
+    BaselineEstimate
+        ``u`` (N, n_u) m, ``q_hat``, ``qd_hat`` (N, n_q).
+    """
+    from modelgen.estimation.inputs import parameters_of, vehicle_of
+    from modelgen.estimation.preprocess import measured_coordinates, measurement_sigmas
+    from modelgen.runtime.core import compiled_linear_model
+
+    measurement.validate()
+    model = vehicle_of(measurement)
+    pset = parameters_of(measurement, model, params)
+    speed = float(np.mean(measurement.speed))
+    if model.speed_parameter and params is None:
+        pset = pset.replace(**{model.speed_parameter: speed})
+    lin, _ = compiled_linear_model(model, pset)
+    Y = measured_coordinates(measurement, model, pset)
+    sig = measurement_sigmas(measurement, model, pset, sigmas)
+    rc = road_class or measurement.metadata.get("road_class") or "C"
+    km = kalman_model(lin, measurement.dt, speed, rc, sig, road_model=road_model,
+                      corner=corner, model_noise=model_noise)
+    n, m = km.n_q, km.n_u
+    x0 = np.zeros(2 * n + m)
+    x0[:n] = Y[0]
+    _, X = filter_smooth(km, np.ascontiguousarray(Y, float), x0, smooth)
+    name = "akf-rts" if smooth else "akf"
+    return BaselineEstimate(name, np.asarray(measurement.time, float),
+                            np.asarray(measurement.distance, float), X[:, 2 * n:], model.inputs,
+                            X[:, :n], X[:, n:2 * n],
+                            {"road_class": rc, "road_model": road_model, "sigmas": sig.tolist(),
+                             "model_noise": model_noise})

@@ -1,0 +1,351 @@
+"""The compiled core from Python: :class:`Observer` runs a generated observer over a measurement.
+
+``Observer(vehicle, method, scheme, gains, params)`` picks the generated step function
+``<vehicle>/<method>/<scheme>/<variant>`` in the vehicle's compiled core, checks its layout hash
+and dimensions against :func:`modelgen.observers.layout.observer_layout`, builds the flat
+parameter vector (vehicle parameters, then gains) and runs whole measurement arrays in one C
+call, under the run-loop policy of :mod:`modelgen.observers.policy`.
+:meth:`Observer.run_oracle` runs the NumPy oracle on the same inputs.
+
+Runtime path: imports neither SymPy nor CasADi (the oracle does, through the model).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from modelgen import __version__
+from modelgen.errors import CoreError, DataError, SpecError
+from modelgen.estimation.estimate import Estimate
+from modelgen.estimation.gain_design import design_bounds
+from modelgen.estimation.preprocess import measured_coordinates
+from modelgen.metrics.iso8608 import ROAD_CLASSES
+from modelgen.model.parameters import ParameterSet
+from modelgen.model.vehicle import VehicleModel, as_vehicle
+from modelgen.observers.gains import DEFAULT_MARGIN, auto_gains, check_gains, paper_gains
+from modelgen.observers.layout import observer_layout
+from modelgen.observers.methods import (
+    Method,
+    Precision,
+    Scheme,
+    check_method,
+    check_precision,
+    check_scheme,
+)
+from modelgen.observers.policy import (
+    DIVERGENCE_BOUND,
+    check_divergence,
+    check_measurements,
+    initial_state,
+)
+from modelgen.runtime.core import compiled_linear_model, core_for
+from modelgen.world.measurement import Measurement
+
+Array = NDArray[np.float64]
+Progress = Callable[[int], object]
+#: Samples per call of the compiled core when a run reports progress (chunked runs are
+#: bit-identical to one call).
+PROGRESS_CHUNK = 200_000
+
+
+def variant_name(precision: str, baked: bool) -> str:
+    """The generated variant's name in the core: ``f64``, ``f32`` or ``f64-baked``."""
+    return f"{precision}-baked" if baked else precision
+
+
+class Observer:
+    """A sliding-mode observer of one vehicle, run by the compiled core.
+
+    Parameters
+    ----------
+    vehicle : str, path or VehicleModel
+        A built-in vehicle's name, a vehicle file (``.py``), or a loaded model.
+    method : {"smo1", "sta", "hosm", "hosm-model"}
+    scheme : {"explicit", "implicit"}
+    gains : "auto", "paper" or mapping
+        ``auto`` designs them from physics (:mod:`modelgen.estimation.gain_design`) at the
+        drive's speed and sample time; ``paper`` takes the seed papers' literal values; a
+        mapping gives them by layout name (e.g. ``{"alpha_z1": 300.0, ...}``): a complete one
+        is used as it is, the missing ones of a partial one come from ``auto``.
+    params : str, path or ParameterSet, optional
+        The vehicle's parameter set (default: its default set). A speed parameter of the vehicle
+        (``Parameter(role="speed")``) is set to each drive's mean speed.
+    precision : {"f64", "f32"}
+        The arithmetic of the generated variant: double, or float as on an ECU.
+    baked : bool
+        Run the variant with the vehicle's default parameter set compiled in as constants (then
+        ``params`` must be that set, and ``p`` holds only the gains).
+    dt, speed : float, optional
+        Sample time (s) and forward speed (m/s) to design the gains for now; without them each
+        run designs the gains for its own drive. Either way the design is in the estimate's
+        metadata.
+    road_class : str
+        ISO 8608 class (A-H) the automatic gains are designed for.
+    margin : float
+        Safety factor (>= 1) of the automatic gains.
+
+    Raises
+    ------
+    SpecError
+        For any option that is not valid, naming it and what would be.
+    """
+
+    def __init__(self, vehicle: str | Path | VehicleModel, method: Method = "sta",
+                 scheme: Scheme = "implicit", gains: str | Mapping[str, float] = "auto",
+                 params: str | Path | ParameterSet | None = None, *,
+                 precision: Precision = "f64", baked: bool = False, dt: float | None = None,
+                 speed: float | None = None, road_class: str = "C",
+                 margin: float = DEFAULT_MARGIN) -> None:
+        self.method, self.scheme = check_method(method), check_scheme(scheme)
+        self.precision = check_precision(precision)
+        if not isinstance(baked, bool):
+            raise SpecError(f"baked must be True or False, got {baked!r}")
+        if not (isinstance(gains, Mapping) or gains in ("auto", "paper")):
+            raise SpecError(f"gains must be 'auto', 'paper' or a mapping of gain names to "
+                            f"values, got {gains!r}")
+        if not (isinstance(road_class, str) and road_class.upper() in tuple(ROAD_CLASSES)):
+            raise SpecError(f"road_class must be an ISO 8608 class A-H, got {road_class!r}")
+        if isinstance(margin, bool) or not isinstance(margin, int | float) or \
+                not (math.isfinite(margin) and margin >= 1.0):
+            raise SpecError(f"margin must be a number >= 1, got {margin!r}")
+        if params is not None and not isinstance(params, str | Path | ParameterSet):
+            raise SpecError(f"params must be a parameter set name, a TOML path or a "
+                            f"ParameterSet, got {params!r}")
+        self.model = as_vehicle(vehicle)
+        self.baked = baked
+        self.params = params if isinstance(params, ParameterSet) else \
+            self.model.load_parameters(params)
+        self.gains_spec, self.road_class, self.margin = gains, road_class.upper(), float(margin)
+        self.layout = observer_layout(self.model, self.method)
+        self._gain_names = self.layout.parameters[self.layout.n_vehicle_parameters:]
+        if isinstance(gains, Mapping):
+            check_gains(gains, self._gain_names)
+        self.core_name = (f"{self.model.name}/{self.method}/{self.scheme}/"
+                          f"{variant_name(self.precision, baked)}")
+        self.core = core_for(self.model, self.params)
+        try:
+            info = self.core.info(self.core_name)
+        except ValueError as exc:
+            raise CoreError(f"the compiled core has no {self.core_name}: {exc}") from None
+        if info["layout_hash"] != self.layout.layout_hash() or info["nx"] != self.layout.nx:
+            raise CoreError(f"compiled core {self.core_name} does not match this package's "
+                            "layout (stale build): rebuild with `pip install .`")
+        if baked:
+            default = self.model.load_parameters()
+            if self.params.values != default.values:
+                raise SpecError(f"baked=True runs the variant with the parameter set "
+                                f"{default.name!r} compiled in; use baked=False for "
+                                f"{self.params.name!r}")
+        self.linear, self.static_loads = compiled_linear_model(self.model, self.params)
+        self._design: dict[str, Any] | None = None
+        if (dt is None) != (speed is None):
+            raise SpecError("give both dt (s) and speed (m/s) to design the gains now, or "
+                            "neither to design them for each drive")
+        if dt is not None:
+            self._design = self.design(float(dt), float(speed))  # type: ignore[arg-type]
+
+    def __repr__(self) -> str:
+        return f"Observer({self.model.name!r}, {self.method!r}, {self.scheme!r})"
+
+    # -------------------------------------------------------------- design
+    def drive_parameters(self, speed: float) -> ParameterSet:
+        """The parameter set at a drive's mean speed (m/s): the vehicle's speed parameter set."""
+        role = self.model.speed_parameter
+        if role is None or self.params.sources.get(role) == "override":
+            return self.params
+        return self.params.replace(**{role: speed})
+
+    def design(self, dt: float, speed: float) -> dict[str, Any]:
+        """The gains (layout names -> SI values) and how they were obtained, for a sample time
+        ``dt`` (s) and a speed (m/s); does not change which design :meth:`run` uses.
+
+        Returns
+        -------
+        dict
+            ``gains`` (dict), ``dt``, ``speed_mps``, ``road_class``, ``margin`` and ``source``
+            (``auto``, ``paper``, ``manual`` or ``auto+manual``).
+        """
+        for name, value in (("dt", dt), ("speed", speed)):
+            if not (math.isfinite(value) and value > 0):
+                raise SpecError(f"{name} must be a positive number, got {value!r}")
+        coords = self.model.coordinates
+        spec = self.gains_spec
+        manual = dict(spec) if isinstance(spec, Mapping) else {}
+        if spec == "paper":
+            gains, source = paper_gains(self.method, coords, dt), "paper"
+        elif set(manual) == set(self._gain_names):
+            gains, source = {}, "manual"
+        else:
+            values = self.drive_parameters(speed).values
+            bounds = design_bounds(self.model, values, dt, speed, self.road_class)
+            gains = auto_gains(self.method, coords, bounds, dt, self.margin)
+            source = "auto+manual" if manual else "auto"
+        gains.update({k: float(v) for k, v in manual.items()})
+        check_gains(gains, self._gain_names)
+        return {"gains": {n: float(gains[n]) for n in self._gain_names}, "dt": float(dt),
+                "speed_mps": float(speed), "road_class": self.road_class,
+                "margin": self.margin, "source": source}
+
+    def parameter_vector(self, gains: Mapping[str, float], speed: float) -> Array:
+        """The flat p (n_p,) of the generated function: vehicle parameters (at ``speed``, m/s),
+        then the gains in layout order; only the gains for a baked variant."""
+        observer = [float(gains[n]) for n in self._gain_names]
+        if self.baked:
+            return np.array(observer, dtype=np.float64)
+        vehicle = self.model.parameter_vector(self.drive_parameters(speed))
+        return np.concatenate([vehicle, observer])
+
+    def _design_for(self, measurement: Measurement) -> dict[str, Any]:
+        if self._design is not None:
+            return self._design
+        return self.design(measurement.dt, float(np.mean(measurement.speed)))
+
+    def _sample_time(self, measurement: Measurement, design: Mapping[str, Any]) -> float:
+        """The dt a run uses: the design's, which the drive's sampling must match (within
+        1e-6), so that pieces of one drive (whose time columns give last-bit different steps)
+        run with the same bits as the whole."""
+        dt = measurement.dt
+        if not abs(dt - design["dt"]) <= 1e-6 * design["dt"]:
+            raise DataError(f"the drive is sampled every {dt:.9g} s, the observer's gains were "
+                            f"designed for {design['dt']:.9g} s; design them for this drive "
+                            "(an Observer without dt and speed designs per drive)")
+        return float(design["dt"])
+
+    # -------------------------------------------------------------- inputs
+    def measured(self, measurement: Measurement) -> Array:
+        """The observer's measurement y (N, n_q) from the channels
+        (:mod:`modelgen.estimation.preprocess`)."""
+        if measurement.vehicle != self.model.name:
+            raise DataError(f"measurement is of vehicle {measurement.vehicle!r}, the observer "
+                            f"of {self.model.name!r}")
+        measurement.validate()
+        Y = measured_coordinates(measurement, self.model, self.params)
+        return np.ascontiguousarray(Y, dtype=np.float64)
+
+    def initial_state(self, y0: Array) -> Array:
+        """x0 (n_x,) for a run starting at y0 (:func:`modelgen.observers.policy.initial_state`)."""
+        return initial_state(self.layout, y0)
+
+    # -------------------------------------------------------------- running
+    def run_arrays(self, Y: Array, p: Array, dt: float, x0: Array | None = None
+                   ) -> tuple[Array, Array]:
+        """Run the compiled core: states (N, n_x) and outputs (N, n_out) for Y (N, n_q).
+
+        ``x0`` continues a run (the last state of a previous call); the default starts one.
+        Row k of the states is the state after sample k (:mod:`modelgen.observers.policy`).
+        """
+        Y = check_measurements(self.layout, Y)
+        x0 = self.initial_state(Y[0]) if x0 is None else np.ascontiguousarray(x0, np.float64)
+        n_out = sum(len(names) for _, names in self.layout.outputs)
+        X = np.empty((Y.shape[0], self.layout.nx))
+        OUT = np.empty((Y.shape[0], n_out))
+        self.core.run(self.core_name, x0, Y, np.ascontiguousarray(p, np.float64), float(dt), X,
+                      OUT)
+        return X, OUT
+
+    def run(self, measurement: Measurement, x0: Array | None = None, check: bool = True,
+            progress: Progress | None = None) -> Estimate:
+        """Estimate the road under each tyre from a measurement with the compiled core.
+
+        Parameters
+        ----------
+        measurement : Measurement
+        x0 : ndarray (n_x,), optional
+            Continue from this state (an earlier estimate's ``final_state``): with the gains
+            designed at construction (``dt`` and ``speed`` given), a drive cut in consecutive
+            pieces gives, piece by piece, the bits of one run over the whole (see also
+            :meth:`stream`).
+        check : bool
+            Raise DivergenceError when the residual leaves
+            :data:`~modelgen.observers.policy.DIVERGENCE_BOUND` or a state is not finite.
+        progress : callable, optional
+            Called with the number of samples done after each chunk of
+            :data:`PROGRESS_CHUNK` samples (the result is bit-identical to one call).
+        """
+        Y = self.measured(measurement)
+        design = self._design_for(measurement)
+        p = self.parameter_vector(design["gains"], design["speed_mps"])
+        dt = self._sample_time(measurement, design)
+        if progress is None:
+            X, OUT = self.run_arrays(Y, p, dt, x0)
+        else:
+            states, outs = [], []
+            for start in range(0, len(Y), PROGRESS_CHUNK):
+                X, OUT = self.run_arrays(Y[start:start + PROGRESS_CHUNK], p, dt, x0)
+                x0 = X[-1]
+                states.append(X)
+                outs.append(OUT)
+                progress(start + len(X))
+            X, OUT = np.vstack(states), np.vstack(outs)
+        return self._estimate(measurement, X, OUT, check, design)
+
+    def stream(self, pieces: Iterable[Measurement], check: bool = True) -> Iterator[Estimate]:
+        """Estimate a drive given as consecutive pieces, one estimate per piece.
+
+        The state carries over from piece to piece and the gains are designed once, from the
+        first piece unless given at construction: the estimates are, piece by piece, the bits
+        of :meth:`run` over the whole drive.
+        """
+        x0 = None
+        design = self._design
+        for piece in pieces:
+            if design is None:
+                design = self.design(piece.dt, float(np.mean(piece.speed)))
+            Y = self.measured(piece)
+            p = self.parameter_vector(design["gains"], design["speed_mps"])
+            X, OUT = self.run_arrays(Y, p, self._sample_time(piece, design), x0)
+            x0 = X[-1]
+            yield self._estimate(piece, X, OUT, check, design)
+
+    def run_oracle(self, measurement: Measurement, x0: Array | None = None,
+                   check: bool = True) -> Estimate:
+        """The same estimate by the NumPy oracle (imports SymPy through the model)."""
+        from modelgen.observers.oracle import run_oracle
+
+        Y = self.measured(measurement)
+        design = self._design_for(measurement)
+        p = self.parameter_vector(design["gains"], design["speed_mps"])
+        if self.baked:
+            p = np.concatenate([self.model.parameter_vector(self.params), p])
+        res = run_oracle(self.model, self.method, self.scheme, Y, p,
+                         self._sample_time(measurement, design), x0=x0,
+                         residual_bound=DIVERGENCE_BOUND if check else math.inf)
+        OUT = np.hstack([res[g] for g, _ in self.layout.outputs])
+        return self._estimate(measurement, res["states"], OUT, check, design)
+
+    def _estimate(self, measurement: Measurement, X: Array, OUT: Array, check: bool,
+                  design: Mapping[str, Any]) -> Estimate:
+        groups, start = {}, 0
+        for name, names in self.layout.outputs:
+            groups[name] = OUT[:, start:start + len(names)]
+            start += len(names)
+        if check:
+            check_divergence(self.layout, groups["residual"], X, measurement.dt, self.core_name)
+        return Estimate(self.model.name, self.method, self.scheme, measurement.time,
+                        measurement.distance, X, groups["zeta"], groups["u"], groups["q_hat"],
+                        groups["qd_hat"], {k: groups[k] for k in ("residual", "w_hat",
+                                                                  "injection")},
+                        self.layout, self.model.inputs, self.provenance(design, measurement))
+
+    def provenance(self, design: Mapping[str, Any], measurement: Measurement | None = None
+                   ) -> dict[str, Any]:
+        """Everything needed to reproduce an estimate: vehicle, parameters, gains, design,
+        variant, generator version and layout hash (plain JSON types)."""
+        params = self.drive_parameters(design["speed_mps"])
+        out: dict[str, Any] = {
+            "vehicle": self.model.name, **self.model.identity(),
+            "observer": self.method, "scheme": self.scheme, "precision": self.precision,
+            "baked": self.baked, "core": self.core_name,
+            "layout_hash": self.layout.layout_hash(), "generator": f"modelgen {__version__}",
+            "params": params.name, "params_file": params.path,
+            "param_values": dict(params.values), "design": dict(design),
+        }
+        if measurement is not None and measurement.metadata.get("source"):
+            out["measurement"] = measurement.metadata["source"]
+        return out

@@ -1,0 +1,121 @@
+"""Measurements as files (``.csv`` or ``.mf4``): the sensor channels, the drive, the truth.
+
+A measurement file holds the sensor channels, ``speed_mps`` and ``distance_m``, and, when
+simulated, the true road height under each tyre as ``true_road_<input>_m`` (ignored when
+estimating, so anyone can score an estimate without modelgen). Its metadata say what was
+measured and how: ``vehicle``, ``vehicle_file`` and ``vehicle_sha256`` (the vehicle file, for a
+user's vehicle), ``params``, ``params_file`` and ``param_values`` (the truth's full parameter
+values), ``sensors``, ``noise_sigma`` (per channel), ``scenario``, ``seed``, ``obstacles``.
+Typed values (numbers, mappings) are JSON (:mod:`modelgen.io.metadata`). Formats:
+docs/formats.md.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from modelgen.errors import DataError, SpecError
+from modelgen.io.csv import read_measurement_csv, write_measurement_csv
+from modelgen.io.mdf import read_measurement_mdf, write_measurement_mdf
+from modelgen.io.metadata import decode_metadata, encode_metadata
+from modelgen.world.measurement import Measurement
+
+TRUE_ROAD = "true_road_{}_m"
+
+
+def _writer(path: Path) -> Any:
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        return write_measurement_csv
+    if suffix in (".mf4", ".mdf"):
+        return write_measurement_mdf
+    raise SpecError(f"{path}: unknown measurement format {suffix!r}; valid: .csv, .mf4")
+
+
+def save_measurement(path: str | os.PathLike[str], meas: Measurement, *,
+                     force: bool = False) -> Path:
+    """Write a measurement (and its true road, if simulated) atomically."""
+    path = Path(path)
+    channels = dict(meas.channels)
+    channels["speed_mps"] = meas.speed
+    channels["distance_m"] = meas.distance
+    if meas.truth is not None:
+        for j, name in enumerate(meas.truth.inputs):
+            channels[TRUE_ROAD.format(name)] = meas.truth.u[:, j]
+    meta = encode_metadata({**meas.metadata, "vehicle": meas.vehicle, "sensors": meas.sensors})
+    return _writer(path)(path, meas.time, channels, meta, force=force)
+
+
+def load_measurement(path: str | os.PathLike[str], vehicle: str | None = None) -> Measurement:
+    """Read a measurement file; the vehicle comes from ``vehicle`` or the file's metadata.
+
+    Raises
+    ------
+    DataError
+        Naming the file: unreadable, no vehicle, no speed/distance, a time base that is not
+        uniform or increasing, NaN runs.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(f"{path}: no such measurement file")
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        table = read_measurement_csv(path)
+    elif suffix in (".mf4", ".mdf"):
+        table = read_measurement_mdf(path)
+    else:
+        raise DataError(f"{path}: unknown measurement format {suffix!r}; valid: .csv, .mf4")
+    columns = dict(table.columns)
+    meta: dict[str, Any] = decode_metadata(table.metadata)
+    vehicle = vehicle or meta.get("vehicle")
+    if not vehicle:
+        raise DataError(f"{path}: no vehicle in the file's metadata; pass --vehicle")
+    if "speed_mps" in columns:
+        speed = columns.pop("speed_mps")
+        distance = columns.pop("distance_m", None)
+        if distance is None:
+            steps = np.diff(table.time) * (speed[1:] + speed[:-1]) / 2
+            distance = np.concatenate([[0.0], np.cumsum(steps)])
+    elif "distance_m" in columns:
+        distance = columns.pop("distance_m")
+        speed = np.gradient(distance, table.time)
+    else:
+        raise DataError(f"{path}: neither speed_mps nor distance_m; a measurement needs one")
+    for name in [c for c in columns if c.startswith("true_road_")]:
+        columns.pop(name)
+    meta["source"] = str(path)
+    meas = Measurement(str(vehicle), str(meta.get("sensors", "file")), table.time, distance,
+                       speed, columns, None, meta)
+    try:
+        meas.validate()
+    except DataError as exc:
+        raise DataError(f"{path}: {exc}") from None
+    _check_rate(path, meta, meas.dt)
+    return meas
+
+
+def _check_rate(path: Path, meta: dict[str, Any], dt: float) -> None:
+    """A stated sample rate (metadata ``rate_hz`` or ``sample_rate_hz``) must match the time."""
+    for key in ("rate_hz", "sample_rate_hz"):
+        if key not in meta:
+            continue
+        try:
+            stated = float(meta[key])
+        except (TypeError, ValueError):
+            raise DataError(f"{path}: metadata {key} = {meta[key]!r} is not a number") from None
+        if not abs(stated * dt - 1.0) <= 1e-6:
+            raise DataError(f"{path}: metadata {key} = {stated:g} Hz disagrees with the time "
+                            f"column's {1.0 / dt:.9g} Hz; fix the metadata or the time column")
+
+
+def true_road(path: str | os.PathLike[str], inputs: tuple[str, ...]) -> np.ndarray | None:
+    """The ``true_road_<input>_m`` columns of a simulated measurement CSV (N, n_u), or None."""
+    columns = read_measurement_csv(path).columns
+    names = [TRUE_ROAD.format(n) for n in inputs]
+    if not all(n in columns for n in names):
+        return None
+    return np.column_stack([columns[n] for n in names])

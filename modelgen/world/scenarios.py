@@ -1,0 +1,139 @@
+"""Named, seeded, reproducible scenarios and the drive simulation they run.
+
+``lcpc-plates``  the 2006 experiment: ``full_car`` (passenger), 72 km/h, 1 kHz, 1000 m of
+                 ISO 8608 class A road (a test track), a plate 10 mm high and 1.0 m long under
+                 the left track at 400 m and one 8 mm high, 1.0 m long under the right at 600 m.
+``tractor-roll`` the 2008 case: ``half_tractor`` (tractor), 60 km/h, 1 kHz, 1000 m of class C.
+``quarter-car``  ``quarter_car`` (passenger), 72 km/h, 1 kHz, 1000 m of class C.
+
+The same name, seed and sensor suite give bit-identical measurements.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field, is_dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from modelgen.errors import SpecError
+from modelgen.model.vehicle import as_vehicle
+from modelgen.runtime.core import compiled_geometry
+from modelgen.world.measurement import Measurement
+from modelgen.world.obstacles import Plate, SampledProfile
+from modelgen.world.roads import iso8608_road
+from modelgen.world.sensors import measure, sensor_suite
+from modelgen.world.simulation import integrate
+from modelgen.world.wheels import vehicle_wheels, wheel_inputs
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A reproducible drive: vehicle, parameters, road, speed, sampling and sensors.
+
+    Attributes
+    ----------
+    name : str
+    vehicle : str
+        A built-in vehicle's name or a vehicle file's path.
+    params : str
+        Parameter set (name or TOML path).
+    speed_kmh : float
+    rate_hz : float
+    length_m : float
+        Distance driven by the front axle.
+    road_class : str
+        ISO 8608 class of the random road.
+    obstacles : tuple
+        Obstacles on the road (see :mod:`modelgen.world.obstacles`).
+    seed : int
+        Seeds the road's phases and the sensor noise (noise uses ``seed + 1``).
+    sensors : str
+    noise : float or mapping
+        A scale factor on the default sigmas, or per-channel sigmas.
+    """
+
+    name: str
+    vehicle: str
+    params: str | None
+    speed_kmh: float
+    rate_hz: float
+    length_m: float
+    road_class: str
+    obstacles: tuple[Any, ...] = ()
+    seed: int = 1
+    sensors: str = "paper"
+    noise: float | Mapping[str, float] = 1.0
+    description: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def simulate(self) -> Measurement:
+        """Run the truth simulator and the sensors; returns the Measurement (truth attached)."""
+        return simulate_drive(self)
+
+
+SCENARIOS: dict[str, Scenario] = {
+    "lcpc-plates": Scenario(
+        "lcpc-plates", "full_car", "passenger", 72.0, 1000.0, 1000.0, "A",
+        obstacles=(Plate(0.010, 1.0, 400.0, "left"), Plate(0.008, 1.0, 600.0, "right")),
+        description="VSD 2006 test track: class A road, 10 mm and 8 mm plates, 72 km/h",
+    ),
+    "tractor-roll": Scenario(
+        "tractor-roll", "half_tractor", "tractor", 60.0, 1000.0, 1000.0, "C",
+        description="IJVD 2008 tractor front axle, class C road, 60 km/h",
+    ),
+    "quarter-car": Scenario(
+        "quarter-car", "quarter_car", "passenger", 72.0, 1000.0, 1000.0, "C",
+        description="passenger quarter car, class C road, 72 km/h",
+    ),
+}
+
+
+def scenario(name: str, seed: int = 1, sensors: str = "paper", **changes: Any) -> Scenario:
+    """The named scenario with a seed and a sensor suite (and any other field changed)."""
+    if name not in SCENARIOS:
+        raise SpecError(f"unknown scenario {name!r}; valid: {', '.join(SCENARIOS)}")
+    return replace(SCENARIOS[name], seed=seed, sensors=sensors, **changes)
+
+
+def obstacle_records(obstacles: Sequence[Any]) -> list[dict[str, Any]]:
+    """The discrete obstacles of a road as plain data (``type`` and the fields), for a
+    measurement's metadata; sampled profiles are not recorded."""
+    return [{"type": type(ob).__name__, **asdict(ob)} for ob in obstacles
+            if is_dataclass(ob) and not isinstance(ob, SampledProfile)]
+
+
+def simulate_drive(sc: Scenario, road: Any = None) -> Measurement:
+    """Simulate ``sc`` (or drive ``sc``'s vehicle over ``road`` if given)."""
+    for field_name in ("speed_kmh", "rate_hz", "length_m"):
+        value = getattr(sc, field_name)
+        if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
+            raise SpecError(f"scenario {sc.name}: {field_name} must be > 0, got {value!r}")
+    model = as_vehicle(sc.vehicle)
+    sensor_suite(model, sc.sensors)  # an unknown suite fails before simulating
+    params = model.load_parameters(sc.params)
+    speed = sc.speed_kmh / 3.6
+    if model.speed_parameter:
+        params = params.replace(**{model.speed_parameter: speed})
+    geometry = compiled_geometry(model, params)
+    if road is None:
+        # The synthesized road repeats every `period` m; make it longer than the drive plus the
+        # wheelbase so no wheel sees the repetition.
+        period = sc.length_m + 50.0
+        road = iso8608_road(sc.road_class, period, seed=sc.seed,
+                            track_width=geometry.track_width, obstacles=sc.obstacles)
+    dt = 1.0 / sc.rate_hz
+    n = int(round(sc.length_m / speed * sc.rate_hz)) + 1
+    time = np.arange(n) * dt
+    u, du = wheel_inputs(road, vehicle_wheels(geometry), time, speed)
+    truth = integrate(model, params, u, du, dt)
+    channels, sigmas = measure(model, sc.sensors, truth, sc.seed + 1, sc.noise)
+    meta = {"scenario": sc.name, "seed": sc.seed, "vehicle": model.name, **model.identity(),
+            "params": params.name, "params_file": params.path,
+            "param_values": dict(params.values), "speed_kmh": sc.speed_kmh,
+            "rate_hz": sc.rate_hz, "road_class": sc.road_class, "noise_sigma": sigmas,
+            "sensors": sc.sensors,
+            "obstacles": obstacle_records(sc.obstacles)}
+    return Measurement(model.name, sc.sensors, time, speed * time, np.full(n, speed),
+                       channels, truth, meta)
