@@ -145,6 +145,16 @@ def test_python_api_takes_the_path(drive, trailer, monkeypatch):
     assert obs.core.__name__.startswith("mg_core_tandem_trailer_")
 
 
+def test_a_builtin_vehicle_builds_through_the_same_path(tmp_path):
+    """A built-in vehicle is a vehicle file like any other: the same build verifies it."""
+    run = cli(["build", "quarter_car", "--json"], tmp_path, tmp_path / "cache")
+    assert run.returncode == 0, run.stderr
+    manifest = json.loads(run.stdout)
+    assert manifest["vehicle"] == "quarter_car" and manifest["vehicle_file"].endswith(
+        "model/vehicles/quarter_car.py")
+    assert all(c["deviation"] <= c["tolerance"] for c in manifest["verification"])
+
+
 # ------------------------------------------------------------------ bad vehicle files
 GOOD = (DATA / "tandem_trailer.py").read_text(encoding="utf-8")
 

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import base64
 import html
-import importlib.metadata
 import io
 import logging
 import math
@@ -40,6 +39,7 @@ from modelgen.analysis.figures import (
     plot_psd,
     plot_states,
 )
+from modelgen.codegen.sources import installed_versions
 from modelgen.errors import CoreError, DataError, SpecError
 from modelgen.estimation.estimate import Estimate
 from modelgen.estimation.inputs import parameters_of, vehicle_of
@@ -86,13 +86,7 @@ class _Vehicle:
 
 def package_versions() -> dict[str, str]:
     """Installed versions of modelgen and its numerical dependencies (and Python)."""
-    out = {"python": platform.python_version()}
-    for name in _PACKAGES:
-        try:
-            out[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            out[name] = "not installed"
-    return out
+    return {"python": platform.python_version(), **installed_versions(_PACKAGES)}
 
 
 def _vehicle(measurement: Measurement, inputs: Sequence[str], params: Any) -> _Vehicle:

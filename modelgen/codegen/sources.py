@@ -25,10 +25,11 @@ GENERATOR_SOURCES = ("model/mechanics.py", "model/vehicle.py", "observers/method
 PINNED = {"casadi": "3.8.2", "sympy": "1.14.0"}
 
 
-def installed_versions() -> dict[str, str]:
-    """The installed CasADi and SymPy versions (from package metadata, without importing)."""
+def installed_versions(names: tuple[str, ...] = tuple(PINNED)) -> dict[str, str]:
+    """The installed versions of packages (default the pinned CasADi and SymPy), from their
+    metadata, without importing them ("not installed" for a missing one)."""
     out = {}
-    for name in PINNED:
+    for name in names:
         try:
             out[name] = importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:

@@ -7,8 +7,12 @@ gains: the theory's rules (:func:`modelgen.observers.gains.auto_gains`) on the b
 drive itself shows. Every observer runs in the compiled core and in the oracle from the same
 state; per output and state channel the deviation is ``max|core - oracle| / max|oracle|``, held
 to the tolerances below (the ones the test suite holds the built-in cores to, with the
-reasons in tests/test_core_vs_oracle.py); the float variant is held against the double one
-over its first samples.
+reasons in tests/test_core_vs_oracle.py). The float variant is held against the double one
+step by step: from each state of the double run, one float step, whose estimates (zeta, u,
+q_hat, qd_hat) must agree with the double step's to :data:`FLOAT_RTOL` (float's epsilon is
+1.2e-7; the implicit projections' predicted errors cancel to about 1e-2 of their terms:
+measured at most 1.7e-5 on the built-in vehicles). Whole float trajectories are not compared:
+the implicit HOSM maps amplify last-bit differences (tests/test_core_vs_oracle.py).
 """
 
 from __future__ import annotations
@@ -38,9 +42,9 @@ TRAJECTORY_RTOL = {("smo1", "explicit"): 1e-11, ("hosm-model", "explicit"): 1e-9
 #: Samples compared (default: the whole drive): the implicit hosm-model map amplifies a
 #: one-ulp difference over longer runs (tests/test_core_vs_oracle.py).
 TRAJECTORY_HORIZON = {("hosm-model", "implicit"): 50}
-#: Float against double: the road estimate over the first samples (at most the trajectory
-#: horizon), relative to its range.
-FLOAT_SAMPLES, FLOAT_RTOL = 200, 1e-3
+#: Float against double, one step from the double run's states, on the estimates.
+FLOAT_RTOL = 1e-4
+ESTIMATES = ("zeta", "u", "q_hat", "qd_hat")
 
 
 @dataclass(frozen=True)
@@ -111,28 +115,36 @@ def verify_core(core: ModuleType, model: VehicleModel, params: ParameterSet) -> 
                                         layout.parameters[layout.n_vehicle_parameters:]]])
         x0 = initial_state(layout, Y[0])
         n_out = sum(len(names) for _, names in layout.outputs)
+        groups = [g for g, names in layout.outputs for _ in names]
+        estimates = [i for i, g in enumerate(groups) if g in ESTIMATES]
         for scheme in SCHEMES:
             key = (method, scheme)
-            runs = {}
-            for precision in ("f64", "f32"):
-                Xc, Oc = np.empty((SAMPLES, layout.nx)), np.empty((SAMPLES, n_out))
-                core.run(f"{model.name}/{method}/{scheme}/{precision}", x0, Y, p, DT, Xc, Oc)
-                runs[precision] = (Xc, Oc)
+            X64, O64 = np.empty((SAMPLES, layout.nx)), np.empty((SAMPLES, n_out))
+            core.run(f"{model.name}/{method}/{scheme}/f64", x0, Y, p, DT, X64, O64)
             ref = run_oracle(model, method, scheme, Y, p, DT, x0, residual_bound=np.inf)
             oracle = np.hstack([np.hstack([ref[g] for g, _ in layout.outputs]),
                                 ref["states"]])
             n = TRAJECTORY_HORIZON.get(key, SAMPLES)
-            core64 = np.hstack(runs["f64"][::-1])
-            err = float(channel_errors(core64[:n], oracle[:n]).max())
+            err = float(channel_errors(np.hstack([O64, X64])[:n], oracle[:n]).max())
             checks.append(Check(f"{method}-{scheme} f64 vs oracle", err,
                                 TRAJECTORY_RTOL.get(key, 1e-12)))
-            u_slice = slice(len(model.inputs), 2 * len(model.inputs))
-            m = min(n, FLOAT_SAMPLES)
-            a, b = runs["f32"][1][:m, u_slice], runs["f64"][1][:m, u_slice]
-            scale = max(float(np.ptp(b)), 1e-12)
-            checks.append(Check(f"{method}-{scheme} f32 vs f64 (road)",
-                                float(np.abs(a - b).max() / scale), FLOAT_RTOL))
+            O32 = _float_steps(core, f"{model.name}/{method}/{scheme}/f32", x0, X64, Y, p,
+                               n_out)
+            err = float(channel_errors(O32[:, estimates], O64[:, estimates]).max())
+            checks.append(Check(f"{method}-{scheme} f32 vs f64 (one step)", err, FLOAT_RTOL))
     return checks
+
+
+def _float_steps(core: ModuleType, name: str, x0: Array, X64: Array, Y: Array, p: Array,
+                 n_out: int) -> Array:
+    """Outputs of one float step from each state of the double run (N, n_out)."""
+    X1, O1 = np.empty((1, X64.shape[1])), np.empty((1, n_out))
+    out = np.empty((Y.shape[0], n_out))
+    before = np.vstack([x0[None, :], X64[:-1]])
+    for k in range(Y.shape[0]):
+        core.run(name, before[k], Y[k:k + 1], p, DT, X1, O1)
+        out[k] = O1[0]
+    return out
 
 
 def require(checks: list[Check], where: str) -> None:
