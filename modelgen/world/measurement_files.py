@@ -46,7 +46,9 @@ def save_measurement(path: str | os.PathLike[str], meas: Measurement, *,
     if meas.truth is not None:
         for j, name in enumerate(meas.truth.inputs):
             channels[TRUE_ROAD.format(name)] = meas.truth.u[:, j]
-    meta = encode_metadata({**meas.metadata, "vehicle": meas.vehicle, "sensors": meas.sensors})
+    # "source" is where a loaded measurement came from, not part of what it is.
+    meta = {k: v for k, v in meas.metadata.items() if k != "source"}
+    meta = encode_metadata({**meta, "vehicle": meas.vehicle, "sensors": meas.sensors})
     return _writer(path)(path, meas.time, channels, meta, force=force)
 
 
