@@ -36,14 +36,15 @@ typedef struct {
 } mg_model;
 
 /* The truth simulator of a vehicle: step(x, u0, v0, u1, v1, p, dt) -> x_next over one output
- * interval (x = [q; q']), out(q, qd, u, ud, p) -> [q''; deflections; corner accelerations]. */
+ * interval (x = [q; q']), out(q, qd, u, ud, p) -> [q''; deflections; corner accelerations;
+ * body-point acceleration components (3)], nout values. */
 typedef struct {
     const char *name;        /* "<vehicle>/nonlinear" or "<vehicle>/linear" */
     mg_step_f64 step;
     mg_work step_work;
     mg_step_f64 out;
     mg_work out_work;
-    int nq, nu, np;
+    int nq, nu, np, nout;
 } mg_truth;
 
 extern const mg_entry mg_registry[];

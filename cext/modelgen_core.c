@@ -335,7 +335,7 @@ static void fwork_free(fwork_t *m) {
 static int truth_loop(const mg_truth *e, fwork_t *s, fwork_t *o, const double *x0,
                       const double *U, const double *V, const double *p, double dt,
                       Py_ssize_t N, double *X, double *OUT) {
-    const int n2 = 2 * e->nq, nu = e->nu, nout = e->nq + 2 * e->nu;
+    const int n2 = 2 * e->nq, nu = e->nu, nout = e->nout;
     memcpy(X, x0, sizeof(double) * (size_t)n2);
     for (Py_ssize_t k = 0; k + 1 < N; ++k) {
         s->arg[0] = X + k * n2;
@@ -358,7 +358,8 @@ PyDoc_STRVAR(truth_doc,
 "truth(name, x0, U, V, p, dt, X, OUT)\n--\n\n"
 "Integrate the truth simulator `name` ('<vehicle>/nonlinear' or '/linear') from x0 (2 nq,)\n"
 "over road heights U and rates V (N, nu) sampled every dt: fills X (N, 2 nq) with [q, q'] at\n"
-"every sample and OUT (N, nq + 2 nu) with [q'', deflections, corner accelerations].");
+"every sample and OUT (N, nout) with [q'', deflections, corner accelerations, body-point\n"
+"acceleration components] (modelgen.world.simulation.Truth; nout from truth_info).");
 
 static PyObject *core_truth(PyObject *self, PyObject *args) {
     const char *name;
@@ -391,7 +392,7 @@ static PyObject *core_truth(PyObject *self, PyObject *args) {
     if (get_array(oV, "V", N, e->nu, 0, &bV)) goto r1;
     if (get_array(op, "p", -1, e->np, 0, &bp)) goto r2;
     if (get_array(oX, "X", N, 2 * e->nq, 1, &bX)) goto r3;
-    if (get_array(oOUT, "OUT", N, e->nq + 2 * e->nu, 1, &bOUT)) goto r4;
+    if (get_array(oOUT, "OUT", N, e->nout, 1, &bOUT)) goto r4;
     if (check_finite(bp.buf, e->np, "p") || check_finite(bx0.buf, 2 * e->nq, "x0")) goto r5;
     fwork_t s, o;
     if (fwork_alloc(e->step_work, &s)) goto r5;

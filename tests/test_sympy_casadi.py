@@ -164,7 +164,8 @@ def vehicle_case(request):
     """Symbolic expressions, their CasADi conversion and seeded random evaluation points.
 
     The geometry column is, in order, the tyre offsets, the track signs (+1 left, -1 right),
-    the track width, the deflection Jacobian at rest (row-major) and the wheel rows."""
+    the track width, the deflection Jacobian at rest (row-major), the body-point Jacobians
+    (row-major), the body-point flag and the wheel rows (modelgen.model.flat)."""
     name = request.param
     model = load_model(name)
     d, e, g = model.definition, model.equations, model.symbolic_geometry
@@ -178,7 +179,9 @@ def vehicle_case(request):
         "deflections": sp.Matrix(list(d.deflections)),
         "static_loads": sp.Matrix([tyres[n].static_load for n in model.inputs]),
         "geometry": sp.Matrix([*g["offsets"], *signs, g["track_width"],
-                               *g["deflection_jacobian"], *model.wheel_rows]),
+                               *g["deflection_jacobian"], *g["body_point_jacobians"],
+                               int(g["body_point"] is not None), *model.wheel_rows]),
+        "body_point": sp.Matrix(list(g["body_point"])),
     }
     cm = casadi_model(model)
     fn = ca.Function("all", [ca.vertcat(cm.q, cm.qd, cm.u, cm.ud, cm.p)],

@@ -33,10 +33,13 @@ class CasadiModel:
         Suspension deflection above each tyre (m), a function of ``q`` (and ``p``).
     static_loads : casadi.SX, (n_u, 1)
         Static tyre loads (N), functions of ``p``, in input order.
-    geometry : casadi.SX, (4 n_u + 1 + n_u n_q, 1)
-        Tyre offsets (m), track signs (+1 left, -1 right), the track width (m), the
-        deflection Jacobian at rest (n_u x n_q, row-major): functions of ``p``; and the wheel
-        row of each tyre (constants).
+    geometry : casadi.SX, column
+        The geometry part of the flat model vector (:mod:`modelgen.model.flat`): tyre offsets,
+        track signs, track width, deflection Jacobian, body-point Jacobians and their flag, and
+        the wheel rows.
+    body_point : casadi.SX, (3, 1)
+        h0, hx, hy of q and p: the body point at (x, y) is at h0 + x hx + y hy (zeros when the
+        vehicle declares no body points).
     """
 
     q: Any
@@ -54,6 +57,7 @@ class CasadiModel:
     deflections: Any
     static_loads: Any
     geometry: Any
+    body_point: Any
 
     def accelerations(self) -> Any:
         """q'' = M(q)^-1 f, an SX column (n_q)."""
@@ -91,7 +95,11 @@ def casadi_model(model: VehicleModel) -> CasadiModel:
     signs = [1.0 if track == "left" else -1.0 for track in g["tracks"]]
     jacobian = g["deflection_jacobian"].reshape(len(model.inputs) * len(model.coordinates), 1)
     rows = [float(r) for r in model.wheel_rows]
-    geometry = sp.Matrix([*g["offsets"], *signs, g["track_width"], *jacobian, *rows])
+    body_jac = g["body_point_jacobians"].reshape(3 * len(model.coordinates), 1)
+    has_body = 1.0 if g["body_point"] is not None else 0.0
+    geometry = sp.Matrix([*g["offsets"], *signs, g["track_width"], *jacobian, *body_jac,
+                          has_body, *rows])
+    body = g["body_point"] or (sp.Integer(0),) * 3
     return CasadiModel(
         q, qd, u, ud, p,
         mass_matrix=conv(e.mass_matrix),
@@ -100,4 +108,5 @@ def casadi_model(model: VehicleModel) -> CasadiModel:
         deflections=conv(sp.Matrix(list(d.deflections))),
         static_loads=conv(sp.Matrix([tyres[n].static_load for n in model.inputs])),
         geometry=conv(geometry),
+        body_point=conv(sp.Matrix(list(body))),
     )

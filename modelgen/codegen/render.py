@@ -308,7 +308,7 @@ def _render_truth(model: VehicleModel, nonlinear: bool, out: VehicleFiles,
     out.truths.append(
         f'    {{"{model.name}/{kind}", {step.name()}, {step.name()}_work, {outputs.name()}, '
         f"{outputs.name()}_work, {len(model.coordinates)}, {len(model.inputs)}, "
-        f"{len(model.parameter_names)}}},")
+        f"{len(model.parameter_names)}, {outputs.size1_out(0)}}},")
     out.files[f"{stem}.c"] = banner + quiet_unused(cg.dump())  # type: ignore[attr-defined]
 
 

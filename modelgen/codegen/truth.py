@@ -31,7 +31,8 @@ def truth_functions(vehicle: str | VehicleModel, nonlinear: bool, substeps: int,
         ``(x, u0, v0, u1, v1, p, dt) -> x_next``: one output interval of RK4 with ``substeps``
         sub-steps, x = [q; q'], road (u0, v0) at the interval's start and (u1, v1) at its end.
     out : casadi.Function
-        ``(q, qd, u, ud, p) -> [q''; deflections; corner accelerations]`` at one instant.
+        ``(q, qd, u, ud, p) -> [q''; deflections; corner accelerations; body-point
+        acceleration components]`` at one instant (:func:`modelgen.model.flat.truth_output_sizes`).
     """
     import casadi as ca
 
@@ -73,10 +74,15 @@ def truth_functions(vehicle: str | VehicleModel, nonlinear: bool, substeps: int,
     step = ca.Function(f"mg_{model.name}_{prefix}_{kind}_step", [x, u0, v0, u1, v1, cm.p, dt],
                        [xk], {"cse": True})
 
-    hd = ca.jtimes(cm.deflections, cm.q, cm.qd)
+    def acceleration(height: Any) -> Any:
+        """d^2/dt^2 of heights h(q): J(q) q'' + q'^T H(q) q'."""
+        rate = ca.jtimes(height, cm.q, cm.qd)
+        return ca.jtimes(rate, cm.q, cm.qd) + ca.jtimes(rate, cm.qd, qdd)
+
     wheel_acc = ca.vertcat(*[qdd[i] for i in rows])
     # Body point above a wheel: height z_w + d(q), so its acceleration is z_w'' + d''.
-    corner_acc = wheel_acc + ca.jtimes(hd, cm.q, cm.qd) + ca.jtimes(hd, cm.qd, qdd)
+    corner_acc = wheel_acc + acceleration(cm.deflections)
     out = ca.Function(f"mg_{model.name}_{prefix}_{kind}_out", [cm.q, cm.qd, cm.u, cm.ud, cm.p],
-                      [ca.vertcat(qdd, cm.deflections, corner_acc)], {"cse": True})
+                      [ca.vertcat(qdd, cm.deflections, corner_acc,
+                                  acceleration(cm.body_point))], {"cse": True})
     return step, out

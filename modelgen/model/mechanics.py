@@ -25,9 +25,10 @@ The parameter and tyre declarations import without SymPy; :func:`make_symbols` a
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import SimpleNamespace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # SymPy is imported where it is used, so vehicle metadata imports cheaply.
     import sympy as sp
@@ -126,6 +127,10 @@ class VehicleDefinition:
     track_width : float or sympy.Expr
         Lateral distance (m) between the left and right wheel tracks of the road the vehicle
         drives on (the two tracks' coherence depends on it).
+    body_point : callable (x, y) -> sympy.Expr, optional
+        The height (m, from static equilibrium) of the body point x m ahead of and y m left of
+        the body's reference point, as an expression of q; affine in x and y (a rigid body's
+        kinematics are). Sensors placed at body points (``at = [x, y]``) need it.
     """
 
     name: str
@@ -143,6 +148,7 @@ class VehicleDefinition:
     gravity: float = STANDARD_GRAVITY
     notes: dict[str, str] = field(default_factory=dict)
     track_width: float | sp.Expr = 1.5
+    body_point: Callable[[Any, Any], Any] | None = None
 
 
 def make_symbols(

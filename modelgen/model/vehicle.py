@@ -112,6 +112,10 @@ class Geometry:
         positive, m) to first order in q.
     wheel_rows : tuple of int
         The coordinate each tyre pushes on.
+    body_point_jacobians : ndarray (3, n_q) or None
+        J0, Jx, Jy: the height of the body point x m ahead and y m left of the body's reference
+        point is (J0 + x Jx + y Jy) q to first order; None when the vehicle file declares no
+        ``body_point``.
     """
 
     inputs: tuple[str, ...]
@@ -120,6 +124,17 @@ class Geometry:
     track_width: float
     deflection_jacobian: Array
     wheel_rows: tuple[int, ...]
+    body_point_jacobians: Array | None = None
+
+    def body_point_jacobian(self, x: float, y: float, where: str = "") -> Array:
+        """d(height of the body point at (x, y))/dq at rest, (n_q,) (SpecError when the vehicle
+        declares no body points)."""
+        if self.body_point_jacobians is None:
+            raise SpecError(f"{where or 'a sensor at a body point'}: the vehicle file declares "
+                            "no body_point (VehicleDefinition.body_point); place the sensor "
+                            "above a tyre instead (at = \"<input>\")")
+        J0, Jx, Jy = self.body_point_jacobians
+        return J0 + x * Jx + y * Jy
 
     @property
     def corner_jacobian(self) -> Array:
@@ -253,19 +268,27 @@ class VehicleModel:
     @cached_property
     def symbolic_geometry(self) -> dict[str, Any]:
         """The geometry as SymPy objects: ``offsets``, ``track_width`` (expressions of the
-        parameters), ``tracks`` (strings) and ``deflection_jacobian`` (n_u x n_q Matrix)."""
+        parameters), ``tracks`` (strings), ``deflection_jacobian`` (n_u x n_q Matrix),
+        ``body_point`` (the heights h0, hx, hy of q: the point at (x, y) is at h0 + x hx + y hy,
+        or None) and ``body_point_jacobians`` (3 x n_q Matrix at rest, zeros without)."""
         import sympy as sp
 
         d = self.definition
         s = d.symbols
         tyres = {t.input: t for t in d.tyres}
         rest = {sym: 0 for sym in [*s.q, *s.qd, *s.u, *s.ud]}
-        jac = sp.Matrix(list(d.deflections)).jacobian(sp.Matrix(s.q)).subs(rest)
+        q = sp.Matrix(s.q)
+        jac = sp.Matrix(list(d.deflections)).jacobian(q).subs(rest)
+        body = body_point_components(d, str(self.source.path))
+        body_jac = sp.zeros(3, len(s.q)) if body is None else \
+            sp.Matrix(list(body)).jacobian(q).subs(rest).applyfunc(sp.simplify)
         return {
             "offsets": [sp.sympify(tyres[n].offset) for n in self.inputs],
             "tracks": tuple(tyres[n].track for n in self.inputs),
             "track_width": sp.sympify(d.track_width),
             "deflection_jacobian": jac.applyfunc(sp.simplify),
+            "body_point": body,
+            "body_point_jacobians": body_jac,
         }
 
     @cached_property
@@ -278,7 +301,8 @@ class VehicleModel:
         args = (s.q, s.qd, s.u, s.ud, p)
         tyres = {t.input: t for t in d.tyres}
         static = sp.Matrix([tyres[n].static_load for n in self.inputs])
-        geometry = [sp.Matrix(g["offsets"]), g["track_width"], g["deflection_jacobian"]]
+        geometry = [sp.Matrix(g["offsets"]), g["track_width"], g["deflection_jacobian"],
+                    g["body_point_jacobians"]]
         return {
             "linear": sp.lambdify([p], [e.M, e.B, e.K, e.C, e.D], "numpy", cse=True),
             "mass_matrix": sp.lambdify([s.q, p], e.mass_matrix, "numpy", cse=True),
@@ -311,14 +335,40 @@ class VehicleModel:
     def geometry(self, params: ParameterSet | None = None) -> Geometry:
         """The numeric :class:`Geometry` at the given parameters."""
         vec = self.parameter_vector(params)
-        offsets, width, jac = self._numeric["geometry"](vec)
+        offsets, width, jac, body = self._numeric["geometry"](vec)
+        has_body = self.symbolic_geometry["body_point"] is not None
         return make_geometry(self, np.asarray(offsets, float).ravel(), float(width),
                              np.asarray(jac, float).reshape(len(self.inputs), -1),
-                             self.symbolic_geometry["tracks"], self.wheel_rows)
+                             self.symbolic_geometry["tracks"], self.wheel_rows,
+                             np.asarray(body, float).reshape(3, -1) if has_body else None)
+
+
+def body_point_components(d: Any, where: str) -> tuple[Any, Any, Any] | None:
+    """(h0, hx, hy) of a definition's ``body_point`` (None without one): the point at (x, y) is
+    at h0 + x hx + y hy. SpecError when it is not affine in x and y or uses other symbols."""
+    import sympy as sp
+
+    if d.body_point is None:
+        return None
+    x, y = sp.Symbol("x_point", real=True), sp.Symbol("y_point", real=True)
+    try:
+        h = sp.sympify(d.body_point(x, y))
+    except Exception as exc:  # noqa: BLE001 - a user's function failing is reported
+        raise SpecError(f"{where}: body_point(x, y) raised {type(exc).__name__}: {exc}") from None
+    if any(sp.simplify(sp.diff(h, a, b)) != 0 for a, b in ((x, x), (y, y), (x, y))):
+        raise SpecError(f"{where}: body_point(x, y) must be affine in x and y (a rigid body's "
+                        f"point heights are), got {h}")
+    allowed = {*d.symbols.q, *d.symbols.p.values(), x, y}
+    unknown = sorted(str(v) for v in h.free_symbols - allowed)
+    if unknown:
+        raise SpecError(f"{where}: body_point uses undeclared symbol(s) {unknown}")
+    rest = {x: 0, y: 0}
+    return h.subs(rest), sp.diff(h, x).subs(rest), sp.diff(h, y).subs(rest)
 
 
 def make_geometry(model: VehicleModel, offsets: Array, track_width: float, jacobian: Array,
-                  tracks: tuple[str, ...], rows: tuple[int, ...]) -> Geometry:
+                  tracks: tuple[str, ...], rows: tuple[int, ...],
+                  body_point_jacobians: Array | None = None) -> Geometry:
     """A checked :class:`Geometry` (SpecError for a tyre ahead of the front axle or a track
     width that is not positive)."""
     bad = [n for n, o in zip(model.inputs, offsets, strict=True) if not (o >= 0.0)]
@@ -327,10 +377,11 @@ def make_geometry(model: VehicleModel, offsets: Array, track_width: float, jacob
                         "offset is the distance behind the front axle, >= 0")
     if not (track_width > 0 and np.isfinite(track_width)):
         raise SpecError(f"{model.name}: track_width is {track_width!r} m; it must be > 0")
-    for a in (offsets, jacobian):
-        a.setflags(write=False)
+    for a in (offsets, jacobian, body_point_jacobians):
+        if a is not None:
+            a.setflags(write=False)
     return Geometry(model.inputs, tuple(tracks), offsets, float(track_width), jacobian,
-                    tuple(rows))
+                    tuple(rows), body_point_jacobians)
 
 
 @cache

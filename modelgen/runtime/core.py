@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from modelgen.errors import CoreError
-from modelgen.model.flat import model_output_length, split_model_output
+from modelgen.model.flat import model_output_length, split_model_output, truth_output_sizes
 from modelgen.model.vehicle import Geometry, LinearModel, VehicleModel
 
 Array = NDArray[np.float64]
@@ -60,11 +60,22 @@ def compiled_model(model: VehicleModel, params: Any) -> tuple[LinearModel, Array
     return split_model_output(model, out)
 
 
-def wheel_rows(model: VehicleModel) -> tuple[int, ...]:
-    """The coordinate index each tyre pushes on (structural: any parameter values give it)."""
+def _structure(model: VehicleModel) -> Array:
+    """The flat model vector at all parameters 1: its structural parts (wheel rows, the
+    body-point flag) hold at any values."""
     out = np.empty(model_output_length(model))
     core_for(model).model(model.name, np.ones(len(model.parameter_names)), out)
-    return tuple(int(r) for r in out[-len(model.inputs):])
+    return out
+
+
+def wheel_rows(model: VehicleModel) -> tuple[int, ...]:
+    """The coordinate index each tyre pushes on."""
+    return tuple(int(r) for r in _structure(model)[-len(model.inputs):])
+
+
+def has_body_point(model: VehicleModel) -> bool:
+    """Whether the vehicle file declares its body points (``VehicleDefinition.body_point``)."""
+    return bool(_structure(model)[-len(model.inputs) - 1])
 
 
 def compiled_linear_model(model: VehicleModel, params: Any) -> tuple[LinearModel, Array]:
@@ -80,7 +91,8 @@ def compiled_geometry(model: VehicleModel, params: Any) -> Geometry:
 
 def run_truth(model: VehicleModel, nonlinear: bool, x0: Array, u: Array, ud: Array, p: Array,
               dt: float) -> tuple[Array, Array]:
-    """States (N, 2 n_q) and outputs (N, n_q + 2 n_u) of the compiled truth simulator.
+    """States (N, 2 n_q) and outputs (N, n_out) of the compiled truth simulator (the outputs'
+    layout: :func:`modelgen.model.flat.truth_output_sizes`).
 
     Raises
     ------
@@ -91,8 +103,8 @@ def run_truth(model: VehicleModel, nonlinear: bool, x0: Array, u: Array, ud: Arr
     name = f"{model.name}/{'nonlinear' if nonlinear else 'linear'}"
     if name not in core.truth_names():
         raise CoreError(f"no compiled truth simulator {name!r}; rebuild the package")
-    n_u = u.shape[1]
+    n_out = sum(truth_output_sizes(len(model.coordinates), len(model.inputs)).values())
     X = np.empty((u.shape[0], x0.size))
-    OUT = np.empty((u.shape[0], x0.size // 2 + 2 * n_u))
+    OUT = np.empty((u.shape[0], n_out))
     core.truth(name, x0, u, ud, p, float(dt), X, OUT)
     return X, OUT

@@ -51,6 +51,9 @@ class Truth:
         Height of the body point above each tyre (m): the wheel's height plus the deflection.
     inputs : tuple of str
         The road inputs, in column order.
+    body_point_accelerations : ndarray, (N, 3)
+        a0, ax, ay: the body point x m ahead and y m left of the body's reference point
+        accelerates at a0 + x ax + y ay (m/s^2; zeros when the vehicle declares no body points).
     """
 
     time: Array
@@ -64,6 +67,7 @@ class Truth:
     corner_accelerations: Array
     body_heights: Array
     inputs: tuple[str, ...]
+    body_point_accelerations: Array
 
 
 def _casadi(vehicle: VehicleModel, nonlinear: bool, substeps: int, x0: Array, u: Array, ud: Array,
@@ -142,11 +146,12 @@ def integrate(
     else:
         X, OUT = _casadi(model, bool(nonlinear), int(substeps), x0, u, ud, p, dt)
     q, qd = X[:, :n], X[:, n:]
-    qdd, deflections, corner_acc = OUT[:, :n], OUT[:, n:n + n_u], OUT[:, n + n_u:]
+    qdd, deflections = OUT[:, :n], OUT[:, n:n + n_u]
+    corner_acc, body_acc = OUT[:, n + n_u:n + 2 * n_u], OUT[:, n + 2 * n_u:]
     lin, static = compiled_linear_model(model, params)
     rows = list(lin.wheel_rows)
     kt, ct = lin.tyres()
     forces = static + kt * (u - q[:, rows]) + ct * (ud - qd[:, rows])
     time = np.arange(N) * dt
     return Truth(time, q, qd, qdd, u, ud, forces, deflections, corner_acc,
-                 q[:, rows] + deflections, model.inputs)
+                 q[:, rows] + deflections, model.inputs, body_acc)

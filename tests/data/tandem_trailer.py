@@ -69,4 +69,5 @@ def define() -> VehicleDefinition:
         name=NAME, description="tandem-axle semitrailer, pitch plane, 4 DOF",
         coordinates=COORDINATES, coordinate_units=COORDINATE_UNITS, inputs=INPUTS,
         parameters=PARAMETERS, symbols=s, kinetic=T, potential=V, dissipation=R,
-        tyres=tuple(tyres), deflections=deflections, track_width=2.0)
+        tyres=tuple(tyres), deflections=deflections, track_width=2.0,
+        body_point=lambda x, y: z - x * sp.sin(phi))

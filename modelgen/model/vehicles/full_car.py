@@ -112,8 +112,12 @@ def define(with_yaw: bool = True) -> VehicleDefinition:
     x = (-p["r2"], -p["r2"], p["r1"], p["r1"])
     y = (p["p_r"], -p["p_r"], p["p_f"], -p["p_f"])
     rates = dict(zip(s.q, s.qd, strict=True))
-    deflections = [z - x[i] * sp.sin(ph) + y[i] * sp.cos(ph) * sp.sin(th) - wheels[i]
-                   for i in range(4)]
+
+    def height(px: sp.Expr, py: sp.Expr) -> sp.Expr:
+        """Height of the body point px ahead of and py left of the centre of gravity."""
+        return z - px * sp.sin(ph) + py * sp.cos(ph) * sp.sin(th)
+
+    deflections = [height(x[i], y[i]) - wheels[i] for i in range(4)]
     deflection_rates = [sum(sp.diff(d, qi) * vi for qi, vi in rates.items()) for d in deflections]
 
     w_x = thd - psd * sp.sin(ph)
@@ -161,4 +165,5 @@ def define(with_yaw: bool = True) -> VehicleDefinition:
         tyres=tuple(tyres),
         deflections=tuple(deflections),
         track_width=2 * p["p_f"],
+        body_point=height,
     )

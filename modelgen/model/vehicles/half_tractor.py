@@ -74,7 +74,13 @@ def define() -> VehicleDefinition:
     g = STANDARD_GRAVITY
     half = p["T_w"] / 2
     wheels = (z_l, z_r)
-    deflections = (z + half * sp.sin(th) - z_l, z - half * sp.sin(th) - z_r)
+
+    def height(px: sp.Expr, py: sp.Expr) -> sp.Expr:
+        """Height of the body point py left of the centre of gravity (roll plane: px plays no
+        part)."""
+        return z + py * sp.sin(th)
+
+    deflections = (height(0, half) - z_l, height(0, -half) - z_r)
     rates = dict(zip(s.q, s.qd, strict=True))
 
     def rate(expr: sp.Expr) -> sp.Expr:
@@ -111,6 +117,7 @@ def define() -> VehicleDefinition:
         tyres=tuple(tyres),
         deflections=deflections,
         track_width=p["T_w"],
+        body_point=height,
     )
 
 

@@ -69,4 +69,5 @@ def define() -> VehicleDefinition:
         tyres=(Tyre("wheel", "z_u", "k_t", "c_t", f_t, track="left", offset=0.0),),
         deflections=(z_s - z_u,),
         track_width=1.5,  # a passenger car's: only the left track is driven
+        body_point=lambda x, y: z_s,  # the body is a point mass: every point moves with it
     )
