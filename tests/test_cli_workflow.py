@@ -381,7 +381,8 @@ def bad_dir(drive, tmp_path):
 
 
 @pytest.mark.parametrize(("change", "fragments"), [
-    (drop_column("z_u_m"), ["bad.csv", "'z_u_m'", "observer needs"]),
+    (lambda n, r: drop_column("z_s_m")(*drop_column("z_u_m")(n, r)),
+     ["bad.csv", "cannot recover the road under wheel", "add one of", "z_u_m"]),
     (rename_column("z_s_m", "z_s_mm"),
      ["bad.csv", "column 'z_s_mm'", "unit suffix", "name it '<channel>_<unit>'"]),
     (nan_run("z_s_m", 100, 5), ["bad.csv", "column 'z_s_m'", "5 non-finite", "NaN"]),
@@ -602,17 +603,17 @@ def test_console_script_quiet_workflow(tmp_path):
     assert r.stderr.splitlines() == [
         f"parameters: passenger ({passenger.path}), as the measurement file names",
         "wrote e2.csv: sta-implicit on 5001 samples"]
-    # an MDF4 measurement without the wheel channel: one line, naming file and channel
+    # an MDF4 measurement without any motion channel: one line, naming file and channels
     from modelgen.io.mdf import read_measurement_mdf, write_measurement_mdf
 
     table = read_measurement_mdf(tmp_path / "m.mf4")
-    channels = {k: v for k, v in table.columns.items() if k != "z_u_m"}
+    channels = {k: v for k, v in table.columns.items() if k not in ("z_u_m", "z_s_m")}
     write_measurement_mdf(tmp_path / "bad.mf4", table.time, channels, table.metadata)
     before = listing(tmp_path)
     r = run("estimate", "bad.mf4", "--out", "e3.csv")
     assert r.returncode == 1 and r.stdout == ""
     assert len(r.stderr.splitlines()) == 1, r.stderr
-    assert "bad.mf4" in r.stderr and "'z_u_m'" in r.stderr
+    assert "bad.mf4" in r.stderr and "add one of z_u_m" in r.stderr
     assert listing(tmp_path) == before
     r = run("estimate", "bad.mf4")
     assert r.returncode == 2 and "--out" in r.stderr

@@ -81,7 +81,6 @@ def test_free_comments_and_metadata(tmp_path):
         ("# only: metadata\n", "empty file"),
         ("z_body_m,speed_mps\n1,2\n", "no time column 'time_s'"),
         ("time_s,z_body_m,speed_mps\n", "no data rows"),
-        ("time_s,z_body_m\n0,1\n", "speed or distance column"),
         ("time_s,z_body_mm,speed_mps\n0,1,2\n", r"column 'z_body_mm'.*one of: m, mps"),
         ("time_s,z_body_m,z_body_m,speed_mps\n0,1,1,2\n", "appears twice"),
         (HEADER + "0,1,2\n0.1,abc,2\n", r"line 5, column 'z_body_m': 'abc' is not a number"),

@@ -65,7 +65,7 @@ def fake_truth(vehicle: str, n: int, seed: int = 0) -> Truth:
         r(n_q), r(n_q), r(n_q), r(n_u), r(n_u), r(n_u), r(n_u), r(n_u))
     body = q[:, list(model.wheel_rows)] + deflections
     return Truth(np.arange(n) * 1e-3, q, qd, qdd, u, ud, forces, deflections, corner, body,
-                 model.inputs)
+                 model.inputs, r(3))
 
 
 @pytest.fixture(scope="module", params=VEHICLES)

@@ -44,7 +44,7 @@ from modelgen.errors import CoreError, DataError, SpecError
 from modelgen.estimation.estimate import Estimate
 from modelgen.estimation.inputs import parameters_of, vehicle_of
 from modelgen.io.atomic import atomic_open, check_writable
-from modelgen.metrics.loads import tyre_forces
+from modelgen.metrics.loads import axle_pairs, tyre_forces
 from modelgen.metrics.spectrum import displacement_psd, resample_regular
 from modelgen.runtime.core import compiled_model
 from modelgen.world.measurement import Measurement
@@ -151,19 +151,6 @@ def _time_window(measurement: Measurement, windows: Sequence[Window], inputs: Se
         return max(t0, float(t[0])), min(t1, float(t[-1]))
     mid = 0.5 * (t[0] + t[-1])
     return max(float(t[0]), mid - 1.0), min(float(t[-1]), mid + 1.0)
-
-
-def _axles(inputs: Sequence[str]) -> list[tuple[str, int, int]]:
-    """(label, left column, right column) for inputs named ``*left`` / ``*right`` in pairs."""
-    out = []
-    for i, name in enumerate(inputs):
-        if name.endswith("left"):
-            partner = name[: -len("left")] + "right"
-            if partner in inputs:
-                prefix = name[: -len("left")].rstrip("_")
-                label = f"{prefix} axle" if prefix else "axle"
-                out.append((label, i, list(inputs).index(partner)))
-    return out
 
 
 def _check_inputs(measurement: Measurement, estimates: Mapping[str, Estimate],
@@ -317,7 +304,7 @@ def _loads_figure(measurement, estimates, veh, inputs, window):
                                     veh.kt, veh.ct, veh.static).force
     truth = None if measurement.truth is None else measurement.truth.tyre_forces
     return plot_loads(measurement.time, forces, inputs, truth=truth, static=veh.static,
-                      axles=_axles(inputs), window=window)
+                      axles=axle_pairs(inputs), window=window)
 
 
 # ----------------------------------------------------------------------------- HTML

@@ -26,9 +26,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("modelgen-demo"),
                    help="output directory (default ./modelgen-demo)")
     p.add_argument("--scenario", default="lcpc-plates",
-                   help="lcpc-plates (default), tractor-roll or quarter-car")
+                   help="lcpc-plates (default), tractor-roll, quarter-car or semitrailer-roll "
+                   "(the example tractor-semitrailer: built on first use, about a minute)")
     p.add_argument("--seed", type=int, default=1, help="seed of road and noise")
-    p.add_argument("--sensors", default="paper", help="paper or instrumented")
+    p.add_argument("--sensors", default="paper", help="paper, instrumented or a sensor file "
+                   "(.toml)")
     p.add_argument("--force", action="store_true", help="replace an earlier demo's files")
     p.set_defaults(func=run)
 

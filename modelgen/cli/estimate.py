@@ -12,21 +12,32 @@ log = logging.getLogger("modelgen")
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``estimate`` sub-command."""
+    from modelgen.estimation.baselines import BASELINES
     from modelgen.observers.methods import METHODS, PRECISIONS, SCHEMES
 
     p = subparsers.add_parser(
         "estimate", help="estimate the road under each tyre from a measurement",
-        description="Run a compiled sliding-mode observer over a measurement (.csv or .mf4) "
-        "and write the estimate: .csv (time_s, distance_m, road_<input>_m in m, "
-        "zeta_<input>_N, estimated states) or .erd (road profile per tyre vs distance, mm), "
-        "with the vehicle, parameters, gains and their design in the file's header.")
+        description="Run an estimator over a measurement (.csv or .mf4): a compiled "
+        "sliding-mode observer, the augmented Kalman filter (akf) or its RTS smoother "
+        "(akf-rts), or the inertial profiler; write the estimate: .csv (time_s, distance_m, "
+        "road_<input>_m in m, then an observer's zeta_<input>_N and the estimated states) or "
+        ".erd (road profile per tyre vs distance, mm), with the vehicle, parameters, gains, "
+        "their design and the sensor check's verdict in the file's header.")
     p.add_argument("measurement", type=Path, help="measurement file (.csv or .mf4)")
     p.add_argument("--vehicle", help="built-in vehicle or vehicle file (.py); default: the "
                    "file's (a different vehicle file than the one simulated is refused)")
     p.add_argument("--params", help="parameter set name or TOML file (default: the one the "
                    "measurement file names)")
-    p.add_argument("--observer", default="sta", choices=METHODS)
+    p.add_argument("--estimator", default="sta", choices=(*METHODS, *BASELINES),
+                   help="an observer (with --scheme) or a baseline (default: sta)")
+    p.add_argument("--observer", dest="estimator", choices=METHODS,
+                   help="the same as --estimator, for an observer")
     p.add_argument("--scheme", default="implicit", choices=SCHEMES)
+    p.add_argument("--sensors", help="sensor file (.toml) or suite describing the file's "
+                   "channels (default: the file's own description, else the default names)")
+    p.add_argument("--speed", type=float, metavar="KMH",
+                   help="constant speed (km/h) for a recording without speed_mps/distance_m "
+                   "(replaces them when present)")
     p.add_argument("--gains", default="auto", choices=("auto", "paper"),
                    help="auto (from physics, at the drive's speed and rate) or paper")
     p.add_argument("--road-class", default="C", help="ISO 8608 class the auto gains assume")
@@ -43,28 +54,44 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Estimate and write; returns the exit code."""
     from modelgen.errors import DataError
+    from modelgen.estimation.baselines import BASELINES, run_baseline
     from modelgen.estimation.estimate_files import save_estimate
     from modelgen.estimation.inputs import recorded_parameters, recorded_vehicle
     from modelgen.estimation.observer import Observer
     from modelgen.io.atomic import check_writable
     from modelgen.world.measurement_files import load_measurement
+    from modelgen.world.sensors import describe_channels
 
     check_writable(args.out, args.force)
     where = str(args.measurement)
-    meas = load_measurement(args.measurement)
+    meas = load_measurement(args.measurement, args.vehicle, speed_kmh=args.speed)
     model = recorded_vehicle(meas.metadata, where, args.vehicle)
     meas.vehicle = model.name
+    if args.sensors:
+        meas = describe_channels(meas, model, args.sensors, where)
     params = recorded_parameters(meas.metadata, model, where, args.params)
-    obs = Observer(model, args.observer, args.scheme, args.gains, params,
-                   precision=args.precision, baked=args.baked, road_class=args.road_class)
+    baseline = args.estimator in BASELINES
     try:
-        est = obs.run(meas, progress=_progress(len(meas), getattr(args, "quiet", False)))
-    except DataError as exc:  # e.g. a channel the observer needs is missing: name the file
+        if baseline:
+            options = {} if args.estimator == "inertial" else {
+                "params": params, "road_class": args.road_class}
+            est = run_baseline(args.estimator, meas, **options)
+            label = args.estimator
+        else:
+            obs = Observer(model, args.estimator, args.scheme, args.gains, params,
+                           precision=args.precision, baked=args.baked,
+                           road_class=args.road_class)
+            est = obs.run(meas, progress=_progress(len(meas), getattr(args, "quiet", False)))
+            label = f"{args.estimator}-{args.scheme}"
+    except DataError as exc:  # e.g. channels the estimator needs are missing: name the file
         raise DataError(f"{where}: {exc}") from None
-    save_estimate(args.out, est, model.coordinate_units, force=args.force)
-    log.info("parameters: %s (%s)%s", params.name, params.path,
-             "" if args.params else ", as the measurement file names")
-    log.info("wrote %s: %s-%s on %d samples", args.out, args.observer, args.scheme, len(meas))
+    save_estimate(args.out, est, model.coordinate_units, force=args.force,
+                  coordinates=model.coordinates)
+    named = meas.metadata.get("params") or meas.metadata.get("params_file")
+    log.info("parameters: %s (%s)%s", params.name, params.path, "" if args.params else
+             ", as the measurement file names" if named else
+             ", the vehicle's default (the measurement names none; pass --params)")
+    log.info("wrote %s: %s on %d samples", args.out, label, len(meas))
     return 0
 
 

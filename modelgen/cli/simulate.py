@@ -20,7 +20,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "sensor channels with seeded noise, plus the true road under each tyre "
         "(true_road_<input>_m). Either a named --scenario, or --vehicle with --class or "
         "--road. Units: speed km/h, length m, rate Hz.")
-    p.add_argument("--scenario", help="lcpc-plates, tractor-roll or quarter-car")
+    p.add_argument("--scenario", help="lcpc-plates, tractor-roll, quarter-car or "
+                   "semitrailer-roll")
     p.add_argument("--vehicle", help="built-in vehicle (see `modelgen models`) or a vehicle "
                    "file (.py)")
     p.add_argument("--params", help="parameter set name or TOML file")
@@ -31,8 +32,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--speed", type=float, help="speed, km/h")
     p.add_argument("--length", type=float, help="distance driven, m")
     p.add_argument("--rate", type=float, help="sample rate, Hz")
-    p.add_argument("--sensors", default="paper", help="sensor suite: paper, instrumented, or "
-                   "one the vehicle file declares")
+    p.add_argument("--sensors", default="paper", help="sensor suite: paper, instrumented, one "
+                   "the vehicle file declares, or a sensor file (.toml)")
     p.add_argument("--seed", type=int, default=1, help="seed of road and noise")
     p.add_argument("--noise", type=float, default=1.0,
                    help="scale factor on the default noise sigmas (0: noise-free)")

@@ -7,7 +7,10 @@ gains: the theory's rules (:func:`modelgen.observers.gains.auto_gains`) on the b
 drive itself shows. Every observer runs in the compiled core and in the oracle from the same
 state; per output and state channel the deviation is ``max|core - oracle| / max|oracle|``, held
 to the tolerances below (the ones the test suite holds the built-in cores to, with the
-reasons in tests/test_core_vs_oracle.py). The float variant is held against the double one
+reasons in tests/test_core_vs_oracle.py), or to ten times what the oracle itself changes when
+y is nudged in its last bits (at most 1e-9), whichever is larger: the observers' maps amplify
+round-off, the more so the larger the vehicle, and no implementation can agree closer than
+that. The float variant is held against the double one
 step by step: from each state of the double run, one float step, whose estimates (zeta, u,
 q_hat, qd_hat) must agree with the double step's to :data:`FLOAT_RTOL` (float's epsilon is
 1.2e-7; the implicit projections' predicted errors cancel to about 1e-2 of their terms:
@@ -25,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from modelgen.errors import SpecError
-from modelgen.model.flat import model_output_length, split_model_output
+from modelgen.model.flat import model_output_length, split_model_output, truth_output_sizes
 from modelgen.model.parameters import ParameterSet
 from modelgen.model.vehicle import VehicleModel
 from modelgen.observers.gains import auto_gains
@@ -39,6 +42,12 @@ DT, SPEED, SAMPLES, NOISE = 1e-3, 20.0, 2000, 5e-5
 #: Tolerance of the compiled double variant against the oracle (default 1e-12).
 TRAJECTORY_RTOL = {("smo1", "explicit"): 1e-11, ("hosm-model", "explicit"): 1e-9,
                    ("hosm-model", "implicit"): 1e-10}
+#: The tolerance is at least SPREAD_FACTOR times the oracle's own change when every y is
+#: nudged by ULP_NUDGE (relative, a few units in the last place).
+ULP_NUDGE, SPREAD_FACTOR = 4.4e-16, 10.0
+#: ... but never looser than the loosest built-in tolerance: where the oracle's own spread is
+#: larger (a sign that flips on a last-bit change), agreement to 1e-9 is still required.
+SPREAD_CAP = 1e-9
 #: Samples compared (default: the whole drive): the implicit hosm-model map amplifies a
 #: one-ulp difference over longer runs (tests/test_core_vs_oracle.py).
 TRAJECTORY_HORIZON = {("hosm-model", "implicit"): 50}
@@ -88,6 +97,13 @@ def _road(geometry: Any, n: int) -> tuple[Array, Array]:
     return u, ud
 
 
+def _oracle_channels(model: VehicleModel, method: str, scheme: str, layout: Any, Y: Array,
+                     p: Array, x0: Array) -> Array:
+    """The oracle's outputs then states (N, n_out + n_x), in the core's column order."""
+    ref = run_oracle(model, method, scheme, Y, p, DT, x0, residual_bound=np.inf)
+    return np.hstack([np.hstack([ref[g] for g, _ in layout.outputs]), ref["states"]])
+
+
 def verify_core(core: ModuleType, model: VehicleModel, params: ParameterSet) -> list[Check]:
     """Every check of the module doc; raises nothing (see :func:`require`)."""
     p_vehicle = model.parameter_vector(params)
@@ -97,7 +113,7 @@ def verify_core(core: ModuleType, model: VehicleModel, params: ParameterSet) -> 
     u, ud = _road(geometry, SAMPLES)
     nq = len(model.coordinates)
     X = np.empty((SAMPLES, 2 * nq))
-    OUT = np.empty((SAMPLES, nq + 2 * len(model.inputs)))
+    OUT = np.empty((SAMPLES, sum(truth_output_sizes(nq, len(model.inputs)).values())))
     core.truth(f"{model.name}/nonlinear", np.zeros(2 * nq), u, ud, p_vehicle, DT, X, OUT)
     q, qd, qdd = X[:, :nq], X[:, nq:], OUT[:, :nq]
     Y = np.ascontiguousarray(q + NOISE * np.random.default_rng(0).standard_normal(q.shape))
@@ -108,6 +124,7 @@ def verify_core(core: ModuleType, model: VehicleModel, params: ParameterSet) -> 
               "g_zeta_rate": np.abs(np.diff(g_zeta, axis=0)).max(0) / DT,
               "noise": np.full(nq, NOISE)}
     checks = []
+    rng = np.random.default_rng(1)
     for method in METHODS:
         layout = observer_layout(model, method)
         gains = auto_gains(method, model.coordinates, bounds, DT)
@@ -121,13 +138,19 @@ def verify_core(core: ModuleType, model: VehicleModel, params: ParameterSet) -> 
             key = (method, scheme)
             X64, O64 = np.empty((SAMPLES, layout.nx)), np.empty((SAMPLES, n_out))
             core.run(f"{model.name}/{method}/{scheme}/f64", x0, Y, p, DT, X64, O64)
-            ref = run_oracle(model, method, scheme, Y, p, DT, x0, residual_bound=np.inf)
-            oracle = np.hstack([np.hstack([ref[g] for g, _ in layout.outputs]),
-                                ref["states"]])
+            oracle = _oracle_channels(model, method, scheme, layout, Y, p, x0)
             n = TRAJECTORY_HORIZON.get(key, SAMPLES)
             err = float(channel_errors(np.hstack([O64, X64])[:n], oracle[:n]).max())
+            # the map's own sensitivity: the oracle against itself on y changed in its last
+            # bits; a larger vehicle's observer amplifies round-off more than the built-ins'
+            nudged = Y * (1 + ULP_NUDGE * rng.choice([-1.0, 1.0], Y.shape))
+            nudged[0] = Y[0]  # the first residual stays exactly 0 (its sign is a tie)
+            spread = float(channel_errors(
+                _oracle_channels(model, method, scheme, layout, nudged, p, x0)[:n],
+                oracle[:n]).max())
             checks.append(Check(f"{method}-{scheme} f64 vs oracle", err,
-                                TRAJECTORY_RTOL.get(key, 1e-12)))
+                                max(TRAJECTORY_RTOL.get(key, 1e-12),
+                                    min(SPREAD_FACTOR * spread, SPREAD_CAP))))
             O32 = _float_steps(core, f"{model.name}/{method}/{scheme}/f32", x0, X64, Y, p,
                                n_out)
             err = float(channel_errors(O32[:, estimates], O64[:, estimates]).max())

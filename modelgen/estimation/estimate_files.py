@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from modelgen.errors import DataError, SpecError
+from modelgen.estimation.baselines import BASELINES, BaselineEstimate
 from modelgen.estimation.estimate import Estimate
 from modelgen.estimation.inputs import recorded_vehicle
 from modelgen.io.csv import read_measurement_csv, write_measurement_csv
@@ -43,23 +44,55 @@ def estimate_columns(est: Estimate, units: tuple[str, ...]) -> dict[str, np.ndar
     return cols
 
 
-def save_estimate(path: str | os.PathLike[str], est: Estimate, units: tuple[str, ...],
-                  metadata: dict[str, Any] | None = None, *, force: bool = False) -> Path:
-    """Write an estimate as CSV or ERD with its provenance (``est.metadata``) and
-    ``metadata``, atomically."""
+def baseline_columns(est: BaselineEstimate, units: tuple[str, ...],
+                     coordinates: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """A baseline estimate's CSV columns (after ``time_s``): distance, road, and the states
+    when the method has them."""
+    cols: dict[str, np.ndarray] = {"distance_m": est.distance}
+    for j, name in enumerate(est.inputs):
+        cols[f"road_{name}_m"] = est.u[:, j]
+    pairs = list(zip(coordinates, units, strict=True))
+    if est.q_hat is not None and est.qd_hat is not None:
+        for i, (c, unit) in enumerate(pairs):
+            cols[coordinate_channel(c, unit)] = est.q_hat[:, i]
+        for i, (c, unit) in enumerate(pairs):
+            cols[rate_channel(c, unit)] = est.qd_hat[:, i]
+    return cols
+
+
+def save_estimate(path: str | os.PathLike[str], est: Estimate | BaselineEstimate,
+                  units: tuple[str, ...], metadata: dict[str, Any] | None = None, *,
+                  force: bool = False, coordinates: tuple[str, ...] | None = None) -> Path:
+    """Write an estimate (an observer's or a baseline's) as CSV or ERD with its provenance
+    (``est.metadata``) and ``metadata``, atomically.
+
+    ``coordinates`` (the vehicle's, in order) are needed for a baseline estimate with states.
+    """
     path = Path(path)
     suffix = path.suffix.lower()
-    meta = {"vehicle": est.vehicle, "observer": est.method, "scheme": est.scheme,
-            **est.metadata, **(metadata or {})}
+    if isinstance(est, BaselineEstimate):
+        meta = {"vehicle": est.vehicle, "estimator": est.method, **est.metadata,
+                **(metadata or {})}
+        label = est.method
+    else:
+        meta = {"vehicle": est.vehicle, "observer": est.method, "scheme": est.scheme,
+                "estimator": f"{est.method}-{est.scheme}", **est.metadata, **(metadata or {})}
+        label = f"{est.method}-{est.scheme}"
     if suffix == ".csv":
-        return write_measurement_csv(path, est.time, estimate_columns(est, units),
-                                     encode_metadata(meta), force=force)
+        if isinstance(est, BaselineEstimate):
+            if est.q_hat is not None and coordinates is None:
+                raise SpecError("save_estimate of a baseline estimate with states needs the "
+                                "vehicle's coordinates (coordinates=model.coordinates)")
+            cols = baseline_columns(est, units, coordinates or ())
+        else:
+            cols = estimate_columns(est, units)
+        return write_measurement_csv(path, est.time, cols, encode_metadata(meta), force=force)
     if suffix == ".erd":
         distance, profiles = distance_profiles(est)
         channels = {f"road_{n}": profiles[:, j] for j, n in enumerate(est.inputs)}
         profile = profile_from_arrays(float(distance[1] - distance[0]), channels,
                                       x0=float(distance[0]), units="mm",
-                                      title=f"modelgen {est.method}-{est.scheme} {est.vehicle}",
+                                      title=f"modelgen {label} {est.vehicle}",
                                       header_lines=[f"MODELGEN {k}: {v}" for k, v in
                                                     encode_metadata(meta).items()])
         return write_erd(path, profile, force=force)
@@ -91,6 +124,9 @@ def load_estimate(path: str | os.PathLike[str]) -> tuple[Estimate, Measurement]:
     table = read_measurement_csv(path)
     meta = decode_metadata(table.metadata)
     vehicle, method = meta.get("vehicle"), meta.get("observer")
+    if vehicle and meta.get("estimator") in BASELINES:
+        raise DataError(f"{path} is a {meta['estimator']} estimate: reading it back as an "
+                        "Estimate (for `modelgen report`) takes an observer's estimate file")
     if not vehicle or not method:
         raise DataError(f"{path}: not an estimate file (no 'vehicle'/'observer' metadata); "
                         "write it with `modelgen estimate --out FILE.csv`")

@@ -24,7 +24,7 @@ from modelgen import __version__
 from modelgen.errors import CoreError, DataError, SpecError
 from modelgen.estimation.estimate import Estimate
 from modelgen.estimation.gain_design import design_bounds
-from modelgen.estimation.preprocess import measured_coordinates
+from modelgen.estimation.preprocess import measured_coordinates, sensor_check
 from modelgen.metrics.iso8608 import ROAD_CLASSES
 from modelgen.model.parameters import ParameterSet
 from modelgen.model.vehicle import VehicleModel, as_vehicle
@@ -221,12 +221,18 @@ class Observer:
     def measured(self, measurement: Measurement) -> Array:
         """The observer's measurement y (N, n_q) from the channels
         (:mod:`modelgen.estimation.preprocess`)."""
+        return self._measured(measurement)[0]
+
+    def _measured(self, measurement: Measurement) -> tuple[Array, dict[str, Any]]:
+        """y and the sensor check's record (a DataError when the channels cannot recover the
+        road: the check's verdict ``no``)."""
         if measurement.vehicle != self.model.name:
             raise DataError(f"measurement is of vehicle {measurement.vehicle!r}, the observer "
                             f"of {self.model.name!r}")
         measurement.validate()
+        record = sensor_check(measurement, self.model, self.params)
         Y = measured_coordinates(measurement, self.model, self.params)
-        return np.ascontiguousarray(Y, dtype=np.float64)
+        return np.ascontiguousarray(Y, dtype=np.float64), record
 
     def initial_state(self, y0: Array) -> Array:
         """x0 (n_x,) for a run starting at y0 (:func:`modelgen.observers.policy.initial_state`)."""
@@ -268,7 +274,7 @@ class Observer:
             Called with the number of samples done after each chunk of
             :data:`PROGRESS_CHUNK` samples (the result is bit-identical to one call).
         """
-        Y = self.measured(measurement)
+        Y, sensors = self._measured(measurement)
         design = self._design_for(measurement)
         p = self.parameter_vector(design["gains"], design["speed_mps"])
         dt = self._sample_time(measurement, design)
@@ -283,7 +289,7 @@ class Observer:
                 outs.append(OUT)
                 progress(start + len(X))
             X, OUT = np.vstack(states), np.vstack(outs)
-        return self._estimate(measurement, X, OUT, check, design)
+        return self._estimate(measurement, X, OUT, check, design, sensors)
 
     def stream(self, pieces: Iterable[Measurement], check: bool = True) -> Iterator[Estimate]:
         """Estimate a drive given as consecutive pieces, one estimate per piece.
@@ -297,18 +303,18 @@ class Observer:
         for piece in pieces:
             if design is None:
                 design = self.design(piece.dt, float(np.mean(piece.speed)))
-            Y = self.measured(piece)
+            Y, sensors = self._measured(piece)
             p = self.parameter_vector(design["gains"], design["speed_mps"])
             X, OUT = self.run_arrays(Y, p, self._sample_time(piece, design), x0)
             x0 = X[-1]
-            yield self._estimate(piece, X, OUT, check, design)
+            yield self._estimate(piece, X, OUT, check, design, sensors)
 
     def run_oracle(self, measurement: Measurement, x0: Array | None = None,
                    check: bool = True) -> Estimate:
         """The same estimate by the NumPy oracle (imports SymPy through the model)."""
         from modelgen.observers.oracle import run_oracle
 
-        Y = self.measured(measurement)
+        Y, sensors = self._measured(measurement)
         design = self._design_for(measurement)
         p = self.parameter_vector(design["gains"], design["speed_mps"])
         if self.baked:
@@ -317,10 +323,10 @@ class Observer:
                          self._sample_time(measurement, design), x0=x0,
                          residual_bound=DIVERGENCE_BOUND if check else math.inf)
         OUT = np.hstack([res[g] for g, _ in self.layout.outputs])
-        return self._estimate(measurement, res["states"], OUT, check, design)
+        return self._estimate(measurement, res["states"], OUT, check, design, sensors)
 
     def _estimate(self, measurement: Measurement, X: Array, OUT: Array, check: bool,
-                  design: Mapping[str, Any]) -> Estimate:
+                  design: Mapping[str, Any], sensors: Mapping[str, Any]) -> Estimate:
         groups, start = {}, 0
         for name, names in self.layout.outputs:
             groups[name] = OUT[:, start:start + len(names)]
@@ -331,7 +337,8 @@ class Observer:
                         measurement.distance, X, groups["zeta"], groups["u"], groups["q_hat"],
                         groups["qd_hat"], {k: groups[k] for k in ("residual", "w_hat",
                                                                   "injection")},
-                        self.layout, self.model.inputs, self.provenance(design, measurement))
+                        self.layout, self.model.inputs,
+                        {**self.provenance(design, measurement), "sensors": dict(sensors)})
 
     def provenance(self, design: Mapping[str, Any], measurement: Measurement | None = None
                    ) -> dict[str, Any]:

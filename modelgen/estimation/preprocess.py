@@ -25,29 +25,35 @@ acceleration) gives z by double integration and the wheels from the deflections;
 and the wheels from the corners minus the deflections. A coordinate no vertical sensor can see
 (its column of the corner Jacobian is zero and it is no tyre's wheel: the full car's yaw, whose
 linearization is decoupled from the vertical motion) is set to 0. Any other coordinate the
-channels leave undetermined is a DataError naming the channels that would determine it.
+channels leave undetermined is reconstructed through the model rows no road input drives, its
+zero dynamics (:class:`ZeroDynamics`: the quarter car's wheel from a body accelerometer, a
+tractor wheel whose deflection sensor failed from the body's rows), when those are stable;
+otherwise a DataError names the channels that would determine it. A channel's logger pre-filter
+loses its phase first (:func:`undo_prefilter_phase`).
 
 The relations are the kinematics linearized about the static equilibrium: the neglected terms
 are of third order in the angles, below 3 um for ride angles under 25 mrad on a 2 m track.
 
 Long-wave limit: double integration needs its drift removed, here by a zero-phase high-pass
-(2nd-order Butterworth applied forward and backward, after each integration) with cut-off
-speed / ``longest_wave_m`` (default 250 m): waves longer than that are lost from every
-integrated coordinate, so from the road estimated on it. At the default the loss at the
-evaluation band's 50 m limit is 0.03 dB (four passes of |H|^2 = r^4 / (1 + r^4), r = 5); the
-price is the drift of the integrated sensor noise at waves of 50-250 m: 0.02 m/s^2 of
-accelerometer noise leaves about 0.6 mm there (:func:`integrated_noise_sigma` above
-speed / 250 m; 0.4-2.4 mm measured on lcpc-plates), outside the evaluated band, and about
-0.05 mm above the 50 m wave.
+(2nd-order Butterworth applied forward and backward, after each integration, over the record
+extended at each end by a quadratic continuation plus the mirrored residual,
+:func:`extend_smoothly`) with cut-off speed / ``longest_wave_m`` (default 250 m): waves longer
+than that are lost from every integrated coordinate, so from the road estimated on it. At the
+default the loss at the evaluation band's 50 m limit is 0.03 dB (four passes of
+|H|^2 = r^4 / (1 + r^4), r = 5); the price is the drift of the integrated sensor noise at waves
+of 50-250 m: 0.02 m/s^2 of accelerometer noise leaves about 0.6 mm there
+(:func:`integrated_noise_sigma` above speed / 250 m; 0.4-2.4 mm measured on lcpc-plates),
+outside the evaluated band, and about 0.05 mm above the 50 m wave.
 
 Runtime-safe: NumPy and SciPy only.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -56,14 +62,17 @@ from numpy.typing import NDArray
 from modelgen.errors import DataError
 from modelgen.model.parameters import ParameterSet
 from modelgen.model.vehicle import VehicleModel
-from modelgen.runtime.core import compiled_geometry
-from modelgen.world.sensors import Channel, channel_catalog
+from modelgen.runtime.core import compiled_model
+from modelgen.world.sensors import Channel, body_point, channel_catalog, prefilter_sos
 
 Array = NDArray[np.float64]
 DEFAULT_LONGEST_WAVE = 250.0
 #: The wavelength (m) above which the integrated-noise drift is counted as "long-wave", not as
 #: measurement noise, by :func:`measurement_sigmas` (the evaluation band's longest wave).
 NOISE_LONGEST_WAVE = 50.0
+#: The shortest wavelength (m) the estimates are judged on: differentiated coordinates are
+#: low-passed at speed / SHORTEST_WAVE Hz.
+SHORTEST_WAVE = 0.5
 #: Singular values below this fraction of the largest leave a direction undetermined.
 RANK_TOLERANCE = 1e-9
 #: Smallest sigma a row is weighted with (a noise-free channel), in its SI unit.
@@ -91,34 +100,54 @@ def integrate_twice(acc: Array, dt: float, speed: float,
     filter's start-up transients stay outside the record.
     """
     from scipy.integrate import cumulative_trapezoid
-    from scipy.signal import sosfiltfilt
 
-    sos = _highpass(speed, longest_wave_m, dt)
     a = np.asarray(acc, dtype=float)
     flat = a.reshape(a.shape[0], -1)
-    n = flat.shape[0]
-    wave = longest_wave_m / speed / dt  # samples per cut-off wavelength
-    fit = int(min(n, max(3, np.ceil(3 * wave))))
-    pad = int(min(fit - 1, np.ceil(2 * wave)))
-
-    def highpass(v: Array) -> Array:
-        cols = [sosfiltfilt(sos, extend_smoothly(c, pad, fit))[pad:pad + n] for c in v.T]
-        return np.column_stack(cols)
-
-    vel = highpass(cumulative_trapezoid(flat, dx=dt, initial=0.0, axis=0))
-    disp = highpass(cumulative_trapezoid(vel, dx=dt, initial=0.0, axis=0))
+    vel = _drift_removed(cumulative_trapezoid(flat, dx=dt, initial=0.0, axis=0), dt, speed,
+                         longest_wave_m)
+    disp = _drift_removed(cumulative_trapezoid(vel, dx=dt, initial=0.0, axis=0), dt, speed,
+                          longest_wave_m)
     return disp.reshape(a.shape)
 
 
-def extend_smoothly(z: Array, pad: int, fit: int) -> Array:
+def integrate_once(acc: Array, dt: float, speed: float,
+                   longest_wave_m: float = DEFAULT_LONGEST_WAVE) -> Array:
+    """Rate from acceleration, (N, k): the first stage of :func:`integrate_twice`."""
+    from scipy.integrate import cumulative_trapezoid
+
+    return _drift_removed(cumulative_trapezoid(acc, dx=dt, initial=0.0, axis=0), dt, speed,
+                          longest_wave_m)
+
+
+def _drift_removed(v: Array, dt: float, speed: float, longest_wave_m: float) -> Array:
+    """Each column (N, k) through the zero-phase drift high-pass, over the extended record."""
+    from scipy.signal import sosfiltfilt
+
+    sos = _highpass(speed, longest_wave_m, dt)
+    n = v.shape[0]
+    wave = longest_wave_m / speed / dt  # samples per cut-off wavelength
+    fit = int(min(n, max(3, np.ceil(3 * wave))))
+    pad = int(min(fit - 1, np.ceil(2 * wave)))
+    cols = [sosfiltfilt(sos, extend_smoothly(c, pad, fit, "even"))[pad:pad + n] for c in v.T]
+    return np.column_stack(cols)
+
+
+def extend_smoothly(z: Array, pad: int, fit: int, reflection: str = "odd") -> Array:
     """z (N,) extended by ``pad`` samples at both ends, for zero-phase filtering near the ends.
 
     At each end a quadratic is fitted by least squares over the last ``fit`` samples; the
-    extension is that quadratic continued plus the residual's odd reflection about the end
-    sample. Value and slope stay continuous (as with a plain odd reflection) and so does the
-    long-wave curvature the quadratic carries: a plain reflection flips it, a kink whose
-    transient through a high-pass at wavelength L grows as curvature * (L / 2 pi)^2 (on class C
-    roads several mm at L = 100 m). Returns an array of N + 2 pad samples.
+    extension is that quadratic continued plus the residual's reflection about the end
+    sample. The quadratic keeps the long-wave curvature continuous: a plain reflection flips
+    it, a kink whose transient through a high-pass at wavelength L grows as
+    curvature * (L / 2 pi)^2 (on class C roads several mm at L = 100 m).
+
+    ``reflection="odd"`` (point reflection about the end sample) keeps value and slope
+    continuous: right for a profile, whose residual is smooth at the end. ``"even"`` (mirror)
+    keeps the value continuous and the residual's mean: right for a signal that oscillates
+    faster than the filter's cut-off (a wheel's velocity): the odd reflection of one ending
+    on a peak p is offset by 2 p over the whole extension, a step the high-pass smears back
+    into the record (on the full car's hub velocity at 72 km/h, 37 mm/s over the last 100 m
+    with a 250 m cut-off; 0.4 mm/s mirrored). Returns an array of N + 2 pad samples.
 
     Raises
     ------
@@ -129,6 +158,10 @@ def extend_smoothly(z: Array, pad: int, fit: int) -> Array:
     if not (3 <= fit <= z.size and 0 <= pad < fit):
         raise DataError(f"extend_smoothly needs 0 <= pad < fit <= N and fit >= 3, got pad "
                         f"{pad}, fit {fit}, N {z.size}")
+    if reflection not in ("odd", "even"):
+        raise DataError(f"extend_smoothly reflection must be 'odd' or 'even', got "
+                        f"{reflection!r}")
+    even = reflection == "even"
 
     def tail(v: Array) -> Array:
         n = np.arange(fit, dtype=float)
@@ -136,7 +169,8 @@ def extend_smoothly(z: Array, pad: int, fit: int) -> Array:
         coef = np.polyfit(n, seg, 2)
         r = seg - np.polyval(coef, n)
         d = np.arange(1, pad + 1)
-        return np.polyval(coef, fit - 1 + d) + 2 * r[-1] - r[-1 - d]
+        mirrored = r[-1 - d]
+        return np.polyval(coef, fit - 1 + d) + (mirrored if even else 2 * r[-1] - mirrored)
 
     return np.concatenate([tail(z[::-1])[::-1], z, tail(z)])
 
@@ -174,6 +208,11 @@ class Reconstruction:
         Coordinates no vertical sensor sees, set to 0.
     direct : bool
         Every coordinate is a channel of its own: y is those channels as they are.
+    prefiltered : dict of str to tuple
+        The channels a logger pre-filtered, with their filters (compensated for their phase,
+        :func:`undo_prefilter_phase`).
+    dynamic : ZeroDynamics or None
+        The coordinates the channels leave undetermined, reconstructed through the model.
     """
 
     channels: tuple[str, ...]
@@ -183,6 +222,57 @@ class Reconstruction:
     G: Array
     zeroed: tuple[str, ...]
     direct: bool
+    prefiltered: dict[str, tuple[Any, ...]] = field(default_factory=dict)
+    dynamic: ZeroDynamics | None = None
+
+    @property
+    def band_limited(self) -> bool:
+        """Whether some coordinate comes from integrated accelerations (long waves removed)."""
+        return any(self.integrated) or (self.dynamic is not None and self.dynamic.integrated)
+
+
+@dataclass(frozen=True)
+class ZeroDynamics:
+    """Coordinates U the channels leave undetermined, reconstructed from the determined ones K
+    through the rows R of the model that no road input drives (its zero dynamics):
+
+        M_RU q_U'' + B_RU q_U' + K_RU q_U = -(M_RK q_K'' + B_RK q_K' + K_RK q_K),
+
+    the right side from q_K (the least squares), q_K' and q_K'' (from accelerometers where
+    they measure them, else by differentiation), integrated exactly (zero-order hold) from a
+    quasi-static start. Stable by construction (a DataError otherwise): the invariant zeros of
+    the sensor set are the poles of this system (``modelgen check``).
+
+    Attributes
+    ----------
+    unknown, known, rows : tuple of int
+        Coordinate indices U, K and the model rows R used.
+    F, Gin : ndarray
+        x' = F x + Gin r, x = q_U (first order) or [q_U, q_U'] (second order).
+    order : int
+        0 (algebraic), 1 or 2.
+    M_RK, B_RK, K_RK, K_RU : ndarray
+    acceleration_rows : tuple of str
+        Channels whose raw accelerations give q_K'' (least squares over them).
+    A_acc : ndarray
+        Their rows' relation to q'' (the same Jacobians as the displacement rows).
+    integrated : bool
+        Whether q_K comes from integrated accelerations.
+    """
+
+    unknown: tuple[int, ...]
+    known: tuple[int, ...]
+    rows: tuple[int, ...]
+    F: Array
+    Gin: Array
+    order: int
+    M_RK: Array
+    B_RK: Array
+    K_RK: Array
+    K_RU: Array
+    acceleration_rows: tuple[str, ...]
+    A_acc: Array
+    integrated: bool
 
 
 def channel_sigmas(meas: Any) -> dict[str, float]:
@@ -204,14 +294,18 @@ def channel_sigmas(meas: Any) -> dict[str, float]:
                         ) from None
 
 
-def _row(model: VehicleModel, ch: Channel, corner: Array, deflection: Array) -> Array | None:
+def _row(model: VehicleModel, ch: Channel, geometry: Any, values: Mapping[str, float]
+         ) -> Array | None:
     n = len(model.coordinates)
     if ch.kind == "displacement" or (ch.kind == "acceleration" and ch.of is not None):
         return np.eye(n)[model.coordinates.index(ch.of)]
     if ch.kind == "deflection":
-        return deflection[model.inputs.index(ch.of)]
+        return geometry.deflection_jacobian[model.inputs.index(ch.of)]
+    if ch.kind == "acceleration" and ch.at_point:
+        return geometry.body_point_jacobian(*body_point(ch, values), where=f"channel "
+                                                                          f"{ch.name!r}")
     if ch.kind == "acceleration":
-        return corner[model.inputs.index(ch.at)]
+        return geometry.corner_jacobian[model.inputs.index(ch.at)]
     return None  # rates and lasers are not used
 
 
@@ -236,25 +330,26 @@ def reconstruction(meas: Any, model: VehicleModel, params: ParameterSet,
         Naming the coordinates the channels leave undetermined and the channels that would
         determine them.
     """
-    catalog = channel_catalog(model)
+    catalog = channel_catalog(model, meas.metadata.get("channels") or ())
     present = [catalog[n] for n in meas.channels if n in catalog]
+    prefiltered = {c.name: c.prefilter for c in present if c.prefilter}
     direct = {c.of: c.name for c in present if c.kind == "displacement"}
     coords = model.coordinates
+    stated = dict(channel_sigmas(meas) if sigmas is None else sigmas)
     if all(c in direct for c in coords):
         rows = [catalog[direct[c]] for c in coords]
         eye = np.eye(len(coords))
         return Reconstruction(tuple(ch.name for ch in rows), (False,) * len(coords), eye,
-                              np.array([ch.sigma for ch in rows]), eye, (), True)
-    geometry = compiled_geometry(model, params)
-    corner, deflection = geometry.corner_jacobian, geometry.deflection_jacobian
+                              np.array([stated.get(ch.name, ch.sigma) for ch in rows]), eye,
+                              (), True, prefiltered)
+    linear, _, geometry = compiled_model(model, params)
     wheels = {coords[r] for r in geometry.wheel_rows}
-    stated = dict(channel_sigmas(meas) if sigmas is None else sigmas)
     speed, dt = float(np.mean(meas.speed)), meas.dt
 
     def rows_of(channels: list[Channel]) -> list[tuple[Channel, Array, bool, float]]:
         out = []
         for ch in channels:
-            row = _row(model, ch, corner, deflection)
+            row = _row(model, ch, geometry, params.values)
             if row is None:
                 continue
             integrated = ch.kind == "acceleration"
@@ -266,7 +361,7 @@ def reconstruction(meas: Any, model: VehicleModel, params: ParameterSet,
 
     hub = [c for c in present if c.kind == "acceleration" and c.of in wheels]
     used = rows_of([c for c in present if c not in hub])
-    seen = np.any(np.abs(corner) > 0, axis=0)
+    seen = np.any(np.abs(geometry.corner_jacobian) > 0, axis=0)
     zeroed = [i for i, c in enumerate(coords) if not seen[i] and c not in wheels
               and c not in direct]
     wanted = [i for i in range(len(coords)) if i not in zeroed]
@@ -278,22 +373,95 @@ def reconstruction(meas: Any, model: VehicleModel, params: ParameterSet,
         used += rows_of(hub)
     A = matrix(used)
     ok = _determined(A, wanted)
+    dynamic = None
     if not ok.all():
-        missing = [coords[i] for i, good in zip(wanted, ok, strict=True) if not good]
-        raise DataError(_missing_message(model, missing, geometry.wheel_rows,
-                                         [c.name for c in present], list(meas.channels)))
+        missing = [i for i, good in zip(wanted, ok, strict=True) if not good]
+        dynamic = _zero_dynamics(model, linear, used, missing, wanted, zeroed)
+        if dynamic is None:
+            raise DataError(_missing_message(model, [coords[i] for i in missing],
+                                             geometry.wheel_rows, [c.name for c in present],
+                                             list(meas.channels)))
+        # the least squares then covers the determined coordinates only, from the rows that
+        # involve no undetermined one
+        keep = [k for k, r in enumerate(used) if not np.any(np.abs(r[1][missing]) > 0)]
+        used = [used[k] for k in keep]
+        A = matrix(used)
+        wanted = list(dynamic.known)
     sigma = np.array([r[3] for r in used])
     w = 1.0 / np.maximum(sigma, SIGMA_FLOOR)
     G = np.zeros((len(coords), len(used)))
     G[wanted] = np.linalg.pinv(A[:, wanted] * w[:, None]) * w[None, :]
+    if dynamic is not None:
+        accel = [r for r in used if r[0].kind == "acceleration"]
+        dynamic = ZeroDynamics(**{**dynamic.__dict__,
+                                  "acceleration_rows": tuple(r[0].name for r in accel),
+                                  "A_acc": matrix(accel), "integrated": bool(accel)})
     return Reconstruction(tuple(r[0].name for r in used), tuple(r[2] for r in used), A, sigma,
-                          G, tuple(coords[i] for i in zeroed), False)
+                          G, tuple(coords[i] for i in zeroed), False, prefiltered, dynamic)
+
+
+def _zero_dynamics(model: VehicleModel, linear: Any, used: list[Any], unknown: list[int],
+                   wanted: list[int], zeroed: list[int]) -> ZeroDynamics | None:
+    """The zero-dynamics reconstruction of ``unknown`` (ZeroDynamics doc), or None when the
+    model's road-free rows do not determine them (then the channels cannot)."""
+    n = len(model.coordinates)
+    known = [i for i in wanted if i not in unknown]
+    rows_free = [i for i in range(n) if not np.any(linear.C[i]) and not np.any(linear.D[i])]
+    U = np.array(unknown)
+    free = [i for i in rows_free if np.any(linear.M[i, U]) or np.any(linear.B[i, U])
+            or np.any(linear.K[i, U])]
+    if len(free) < len(U) or not known:
+        return None
+    rows_involving = [r[1] for r in used if not np.any(np.abs(r[1][U]) > 0)]
+    A_known = np.array(rows_involving).reshape(len(rows_involving), n)
+    if A_known.size == 0 or not _determined(A_known, known).all():
+        return None
+    # more road-free rows than unknowns (one wheel unmeasured under a body with heave and
+    # roll): any len(U) of them give the unknowns; take the stable choice whose inertia
+    # block is best conditioned
+    candidates = []
+    for R in map(list, itertools.combinations(free, len(U))):
+        zd = _zero_dynamics_of(linear, R, U)
+        if zd is not None:
+            candidates.append((float(np.linalg.cond(linear.M[np.ix_(R, U)]))
+                               if zd[2] == 2 else 0.0, R, zd))
+    if not candidates:
+        return None
+    _, R, (F, Gin, order) = min(candidates, key=lambda c: c[0])
+    K_ = np.array(known)
+    K_RU = linear.K[np.ix_(R, U)]
+    return ZeroDynamics(tuple(unknown), tuple(known), tuple(R), F, Gin, order,
+                        *(m[np.ix_(R, K_)] for m in (linear.M, linear.B, linear.K)), K_RU,
+                        (), np.zeros((0, n)), False)
+
+
+def _zero_dynamics_of(linear: Any, R: list[int], U: Array
+                      ) -> tuple[Array, Array, int] | None:
+    """(F, G, order) of the unknowns' dynamics through the model rows R, or None when those
+    rows do not determine them or their dynamics are not stable."""
+    M_RU, B_RU, K_RU = (m[np.ix_(R, U)] for m in (linear.M, linear.B, linear.K))
+    nu = len(U)
+    if abs(np.linalg.det(M_RU)) > 1e-12 * max(np.abs(M_RU).max(), 1e-300) ** nu:
+        Minv = np.linalg.inv(M_RU)
+        F = np.block([[np.zeros((nu, nu)), np.eye(nu)], [-Minv @ K_RU, -Minv @ B_RU]])
+        Gin, order = np.vstack([np.zeros((nu, nu)), Minv]), 2
+    elif not np.any(M_RU) and abs(np.linalg.det(B_RU)) > 0:
+        Binv = np.linalg.inv(B_RU)
+        F, Gin, order = -Binv @ K_RU, Binv, 1
+    elif not np.any(M_RU) and not np.any(B_RU) and abs(np.linalg.det(K_RU)) > 0:
+        F, Gin, order = np.zeros((0, 0)), np.linalg.inv(K_RU), 0
+    else:
+        return None
+    if order and np.max(np.linalg.eigvals(F).real) >= 0:
+        return None  # unstable zero dynamics: the road is not recoverable this way
+    return F, Gin, order
 
 
 def _missing_message(model: VehicleModel, missing: list[str], rows: tuple[int, ...],
                      usable: list[str], present: list[str]) -> str:
-    catalog = channel_catalog(model)
-    by = {(c.kind, c.of, c.at): c.name for c in catalog.values()}
+    by: dict[tuple[Any, ...], str] = {}
+    for c in channel_catalog(model).values():  # a suite's own name before the default one
+        by.setdefault((c.kind, c.of, c.at), c.name)
     wheel_of = {model.coordinates[r]: w for w, r in zip(model.inputs, rows, strict=True)}
     hints = []
     for c in missing:
@@ -305,6 +473,58 @@ def _missing_message(model: VehicleModel, missing: list[str], rows: tuple[int, .
     return (f"the observer needs every coordinate of {model.name}, and the channels present "
             f"leave {', '.join(missing)} undetermined ({'; '.join(hints)}); usable channels "
             f"present: {', '.join(usable) or 'none'} (all present: {', '.join(present)})")
+
+
+def channel_verdict(meas: Any, model: VehicleModel, params: ParameterSet) -> Any:
+    """The reconstructability check of the measurement's channels
+    (:func:`modelgen.estimation.reconstructability.check`).
+
+    Raises
+    ------
+    DataError
+        When the verdict is ``no`` for some road input (naming the inputs and the channels
+        that would fix it).
+    """
+    from modelgen.estimation.reconstructability import check
+
+    catalog = channel_catalog(model, meas.metadata.get("channels") or ())
+    present = [catalog[n] for n in meas.channels if n in catalog]
+    linear, _, geometry = compiled_model(model, params)
+    verdict = check(model, linear, geometry, present, params.values)
+    if verdict.verdict == "no":
+        bad = [w for w, v in verdict.inputs.items() if v == "no"]
+        unknown = [n for n in meas.channels if n not in catalog]
+        if unknown:
+            unknown_note = (f"; the columns {', '.join(unknown)} are no sensor modelgen knows "
+                            "by name: describe them in a sensor file (--sensors FILE.toml)")
+        else:
+            unknown_note = ""
+        raise DataError(f"the channels present ({', '.join(verdict.channels) or 'none'}) "
+                        f"cannot recover the road under {', '.join(bad)} of {model.name} "
+                        f"(`modelgen check`: {'; '.join(verdict.suggest)}){unknown_note}")
+    return verdict
+
+
+def sensor_check(meas: Any, model: VehicleModel, params: ParameterSet) -> dict[str, Any]:
+    """What the measurement's channels can recover (:func:`channel_verdict`) and how the
+    observers' y is formed from them, as plain data for an estimate's metadata.
+
+    Raises
+    ------
+    DataError
+        When the verdict is ``no``, or the channels leave a coordinate y needs undetermined.
+    """
+    verdict = channel_verdict(meas, model, params)
+    plan = reconstruction(meas, model, params)
+    record: dict[str, Any] = {"verdict": verdict.verdict, "inputs": verdict.inputs,
+                              "channels": list(plan.channels)}
+    if plan.band_limited:
+        record["highpass_wave_m"] = DEFAULT_LONGEST_WAVE
+    if plan.dynamic is not None:
+        record["zero_dynamics"] = [model.coordinates[i] for i in plan.dynamic.unknown]
+    if plan.prefiltered:
+        record["prefilters_compensated"] = sorted(plan.prefiltered)
+    return record
 
 
 def measured_coordinates(meas: Any, model: VehicleModel, params: ParameterSet,
@@ -326,14 +546,92 @@ def measured_coordinates(meas: Any, model: VehicleModel, params: ParameterSet,
         Naming the coordinates left undetermined and the channels that would determine them.
     """
     plan = reconstruction(meas, model, params)
+    b = np.column_stack([_channel(meas, n, plan) for n in plan.channels])
     if plan.direct:
-        return np.column_stack([meas.channels[n] for n in plan.channels])
-    b = np.column_stack([meas.channels[n] for n in plan.channels])
+        return b
+    dt, speed = meas.dt, float(np.mean(meas.speed))
     integrated = [k for k, flag in enumerate(plan.integrated) if flag]
+    raw = b.copy()
     if integrated:
-        b[:, integrated] = integrate_twice(b[:, integrated], meas.dt,
-                                           float(np.mean(meas.speed)), longest_wave_m)
-    return b @ plan.G.T
+        b[:, integrated] = integrate_twice(b[:, integrated], dt, speed, longest_wave_m)
+    Y = b @ plan.G.T
+    if plan.dynamic is not None:
+        acc = [plan.channels.index(n) for n in plan.dynamic.acceleration_rows]
+        Y[:, list(plan.dynamic.unknown)] = _integrate_zero_dynamics(
+            plan.dynamic, Y, raw[:, acc], dt, speed, longest_wave_m)
+    return Y
+
+
+def _channel(meas: Any, name: str, plan: Reconstruction) -> Array:
+    values = np.asarray(meas.channels[name], dtype=np.float64)
+    if name in plan.prefiltered:
+        return undo_prefilter_phase(values, plan.prefiltered[name], meas.dt)
+    return values
+
+
+def channel_values(meas: Any, channel: Channel) -> Array:
+    """A channel's samples (N,), its logger's pre-filter phase removed (if it has one)."""
+    values = np.asarray(meas.channels[channel.name], dtype=np.float64)
+    if channel.prefilter:
+        return undo_prefilter_phase(values, channel.prefilter, meas.dt)
+    return values
+
+
+def undo_prefilter_phase(values: Array, prefilter: tuple[Any, ...], dt: float) -> Array:
+    """A pre-filtered channel with the filter's phase removed: the same filter run again,
+    backward in time. The pair has zero phase and the gain |H|^2: no delay, and below the
+    cut-off almost no attenuation (|H|^2 = 1 / (1 + (f / f_c)^(2 order))). Offline only."""
+    from scipy.signal import sosfilt, sosfilt_zi
+
+    sos = prefilter_sos(prefilter, dt)
+    reverse = values[::-1]
+    return sosfilt(sos, reverse, zi=sosfilt_zi(sos) * reverse[0])[0][::-1]
+
+
+def _integrate_zero_dynamics(zd: ZeroDynamics, Y: Array, acc: Array, dt: float, speed: float,
+                             longest_wave_m: float) -> Array:
+    """q_U (N, |U|) from the determined coordinates through the zero dynamics."""
+    from scipy.linalg import expm
+
+    known = list(zd.known)
+    qK = Y[:, known]
+    # q_K' and q_K'' by differentiation, low-passed at the shortest wave's frequency; where
+    # the accelerometers determine a coordinate, its acceleration from them (least squares
+    # over their rows, the other coordinates' part taken out) and its rate their integral
+    vK, aK = _smooth_derivatives(qK, dt, speed)
+    if acc.shape[1]:
+        A = zd.A_acc[:, known]
+        by_acc = _determined(A, list(range(len(known))))
+        if by_acc.any():
+            rest = acc - aK[:, ~by_acc] @ A[:, ~by_acc].T
+            aK[:, by_acc] = rest @ np.linalg.pinv(A[:, by_acc]).T
+            vK[:, by_acc] = integrate_once(aK[:, by_acc], dt, speed, longest_wave_m)
+    r = -(aK @ zd.M_RK.T + vK @ zd.B_RK.T + qK @ zd.K_RK.T)
+    if zd.order == 0:
+        return r @ zd.Gin.T
+    n, m = zd.F.shape[0], r.shape[1]
+    aug = np.zeros((n + m, n + m))
+    aug[:n, :n], aug[:n, n:] = zd.F * dt, zd.Gin * dt
+    phi = expm(aug)
+    Ad, Bd = phi[:n, :n], phi[:n, n:]
+    x = np.zeros(n)
+    x[:m] = np.linalg.solve(zd.K_RU, r[0])  # quasi-static start
+    out = np.empty((r.shape[0], m))
+    for k in range(r.shape[0]):
+        out[k] = x[:m]
+        x = Ad @ x + Bd @ r[k]
+    return out
+
+
+def _smooth_derivatives(q: Array, dt: float, speed: float) -> tuple[Array, Array]:
+    """q' and q'' (N, k) by central differences of q low-passed (zero-phase, 4th-order
+    Butterworth) at speed / :data:`SHORTEST_WAVE` Hz, below the Nyquist frequency."""
+    from scipy.signal import butter, sosfiltfilt
+
+    cutoff = min(speed / SHORTEST_WAVE, 0.4 / dt)
+    smooth = sosfiltfilt(butter(4, cutoff, fs=1.0 / dt, output="sos"), q, axis=0)
+    rate = np.gradient(smooth, dt, axis=0)
+    return rate, np.gradient(rate, dt, axis=0)
 
 
 def measurement_sigmas(meas: Any, model: VehicleModel, params: ParameterSet,
@@ -348,12 +646,23 @@ def measurement_sigmas(meas: Any, model: VehicleModel, params: ParameterSet,
     """
     plan = reconstruction(meas, model, params, sigmas)
     if plan.direct:
-        stated = dict(channel_sigmas(meas) if sigmas is None else sigmas)
-        catalog = channel_catalog(model)
-        return np.array([stated.get(n, catalog[n].sigma) for n in plan.channels])
+        return plan.sigma.copy()
     var = (plan.G**2) @ plan.sigma**2
     zeroed = [model.coordinates.index(c) for c in plan.zeroed]
+    if plan.dynamic is not None:
+        var[list(plan.dynamic.unknown)] = _zero_dynamics_variance(plan, var)
     if zeroed:
         others = np.delete(var, zeroed)
         var[zeroed] = others.min() if others.size else 0.0
     return np.sqrt(var)
+
+
+def _zero_dynamics_variance(plan: Reconstruction, var: Array) -> Array:
+    """Variance of the zero-dynamics coordinates: the known ones' (white-equivalent) noise
+    through the stiffness term K_RK (the dominant white part at low frequency), filtered by
+    the zero dynamics' static gain."""
+    zd = plan.dynamic
+    assert zd is not None
+    r_var = (zd.K_RK**2) @ var[list(zd.known)]
+    gain = np.linalg.inv(zd.K_RU)
+    return (gain**2) @ r_var

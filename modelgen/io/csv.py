@@ -13,7 +13,8 @@ The schema (documented in ``docs/formats.md``)::
   ``#`` lines without a colon are free comments.
 * The header row names ``time_s`` and one column per channel, ``<channel>_<unit>``, with the unit
   suffix from :data:`UNIT_SUFFIXES` (SI units only: convert before writing).
-* At least one of ``speed_mps`` and ``distance_m`` is present.
+* A file modelgen writes holds at least one of ``speed_mps`` and ``distance_m``; a recording
+  without them reads (a constant speed is then stated when it is loaded as a measurement).
 * Every cell is a finite number; time increases strictly. Numbers are written with ``%.17g``, so a
   write/read round trip is bit-exact.
 """
@@ -113,7 +114,8 @@ def require_channels(table: Table, names: Iterable[str]) -> None:
                         f"{', '.join([TIME_COLUMN, *table.columns]) }")
 
 
-def _check_schema(names: list[str], where: str) -> None:
+def _check_schema(names: list[str], where: str, travel: bool = False) -> None:
+    """The header's rules; ``travel``: a speed or distance column is required (writing)."""
     if TIME_COLUMN not in names:
         raise DataError(f"{where}no time column {TIME_COLUMN!r}; columns: {', '.join(names)}")
     seen: set[str] = set()
@@ -122,7 +124,7 @@ def _check_schema(names: list[str], where: str) -> None:
             raise DataError(f"{where}column {name!r} appears twice")
         seen.add(name)
         split_unit(name, where)
-    if not any(t in names for t in _TRAVEL_COLUMNS):
+    if travel and not any(t in names for t in _TRAVEL_COLUMNS):
         raise DataError(f"{where}needs a speed or distance column ({' or '.join(_TRAVEL_COLUMNS)}"
                         f"); columns: {', '.join(names)}")
 
@@ -250,7 +252,7 @@ def write_measurement_csv(path: str | os.PathLike[str], time: np.ndarray,
     names = [TIME_COLUMN, *channels]
     if TIME_COLUMN in channels:
         raise DataError(f"{where}pass the time base as `time`, not as channel {TIME_COLUMN!r}")
-    _check_schema(names, where)
+    _check_schema(names, where, travel=True)
     t = np.asarray(time, dtype=np.float64)
     arrays = [t] + [np.asarray(channels[n], dtype=np.float64) for n in names[1:]]
     for name, arr in zip(names, arrays, strict=True):

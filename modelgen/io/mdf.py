@@ -23,7 +23,6 @@ reach a few per cent of the high-frequency content being removed.
 from __future__ import annotations
 
 import os
-import tomllib
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -41,6 +40,7 @@ from modelgen.io.csv import (
     _check_values,
     split_unit,
 )
+from modelgen.io.toml_file import read_toml
 
 __all__ = ["load_mapping", "read_measurement_mdf", "write_mdf_groups", "write_measurement_mdf"]
 
@@ -117,7 +117,7 @@ def write_measurement_mdf(path: str | os.PathLike[str], time: np.ndarray,
 
     Parameters are those of :func:`modelgen.io.csv.write_measurement_csv`.
     """
-    _check_schema([TIME_COLUMN, *channels], f"{path}: ")
+    _check_schema([TIME_COLUMN, *channels], f"{path}: ", travel=True)
     return write_mdf_groups(path, [(time, channels)], metadata, force=force)
 
 
@@ -137,10 +137,7 @@ def load_mapping(source: str | os.PathLike[str] | Mapping[str, Any]) -> ChannelM
         doc: Mapping[str, Any] = source
     else:
         where = f"{source}: "
-        try:
-            doc = tomllib.loads(Path(source).read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as exc:
-            raise SpecError(f"{where}not valid TOML: {exc}") from None
+        doc = read_toml(source, "channel mapping file")
     if "channels" in doc or where:
         table = doc.get("channels") if set(doc) == {"channels"} else None
     else:

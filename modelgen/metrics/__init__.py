@@ -16,6 +16,7 @@ _LAZY = {
     "TyreLoads": "modelgen.metrics.loads",
     "WAVEBANDS": "modelgen.metrics.spectrum",
     "axle_load_transfer": "modelgen.metrics.loads",
+    "axle_pairs": "modelgen.metrics.loads",
     "band_difference_db": "modelgen.metrics.spectrum",
     "bandpass": "modelgen.metrics.spectrum",
     "displacement_psd": "modelgen.metrics.spectrum",

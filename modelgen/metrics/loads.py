@@ -13,6 +13,7 @@ transfer ratio of an axle is LTR = (F_right - F_left) / (F_right + F_left): 0 fo
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -139,6 +140,20 @@ def axle_load_transfer(forces, axles=((0, 1), (2, 3))) -> np.ndarray:
     if f.ndim != 2 or any(not 0 <= i < f.shape[1] for pair in axles for i in pair):
         raise DataError(f"forces of shape {f.shape} do not have the wheel columns {axles}")
     return np.column_stack([load_transfer_ratio(f[:, a], f[:, b]) for a, b in axles])
+
+
+def axle_pairs(inputs: Sequence[str]) -> list[tuple[str, int, int]]:
+    """(label, left column, right column) of each axle, from road inputs named
+    ``<axle>_left`` / ``<axle>_right`` (or ``left`` / ``right``) in pairs."""
+    out = []
+    for i, name in enumerate(inputs):
+        if name.endswith("left"):
+            partner = name[: -len("left")] + "right"
+            if partner in inputs:
+                prefix = name[: -len("left")].rstrip("_")
+                label = f"{prefix} axle" if prefix else "axle"
+                out.append((label, i, list(inputs).index(partner)))
+    return out
 
 
 def peak_load_transfer(ltr) -> tuple[float, int]:

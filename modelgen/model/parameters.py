@@ -16,7 +16,6 @@ non-empty source; values must be finite and respect the parameter's bound. Anyth
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from modelgen.errors import SpecError
+from modelgen.io.toml_file import read_toml
 from modelgen.model.mechanics import Parameter
 
 
@@ -107,12 +107,7 @@ def load_parameter_file(
         Naming the file and the key at fault.
     """
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SpecError(f"{path}: parameter file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml(path, "parameter file")
     named = data.get("vehicle")
     if named not in (vehicle, *accept_vehicles):
         raise SpecError(

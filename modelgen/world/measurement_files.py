@@ -52,8 +52,13 @@ def save_measurement(path: str | os.PathLike[str], meas: Measurement, *,
     return _writer(path)(path, meas.time, channels, meta, force=force)
 
 
-def load_measurement(path: str | os.PathLike[str], vehicle: str | None = None) -> Measurement:
+def load_measurement(path: str | os.PathLike[str], vehicle: str | None = None,
+                     speed_kmh: float | None = None) -> Measurement:
     """Read a measurement file; the vehicle comes from ``vehicle`` or the file's metadata.
+
+    ``speed_kmh`` (km/h, > 0) states a constant speed: it replaces the file's ``speed_mps`` and
+    ``distance_m`` (a recording without them), the distance then being speed times time; the
+    metadata record it as ``speed_kmh`` and ``speed_source: constant``.
 
     Raises
     ------
@@ -76,7 +81,15 @@ def load_measurement(path: str | os.PathLike[str], vehicle: str | None = None) -
     vehicle = vehicle or meta.get("vehicle")
     if not vehicle:
         raise DataError(f"{path}: no vehicle in the file's metadata; pass --vehicle")
-    if "speed_mps" in columns:
+    if speed_kmh is not None:
+        if not (isinstance(speed_kmh, int | float) and np.isfinite(speed_kmh) and speed_kmh > 0):
+            raise DataError(f"{path}: a constant speed must be > 0 km/h, got {speed_kmh!r}")
+        columns.pop("speed_mps", None)
+        columns.pop("distance_m", None)
+        speed = np.full(table.time.size, speed_kmh / 3.6)
+        distance = (table.time - table.time[0]) * speed_kmh / 3.6
+        meta.update(speed_kmh=float(speed_kmh), speed_source="constant")
+    elif "speed_mps" in columns:
         speed = columns.pop("speed_mps")
         distance = columns.pop("distance_m", None)
         if distance is None:
@@ -86,7 +99,8 @@ def load_measurement(path: str | os.PathLike[str], vehicle: str | None = None) -
         distance = columns.pop("distance_m")
         speed = np.gradient(distance, table.time)
     else:
-        raise DataError(f"{path}: neither speed_mps nor distance_m; a measurement needs one")
+        raise DataError(f"{path}: neither speed_mps nor distance_m; a measurement needs one, "
+                        "or state a constant speed (--speed KMH)")
     for name in [c for c in columns if c.startswith("true_road_")]:
         columns.pop(name)
     meta["source"] = str(path)

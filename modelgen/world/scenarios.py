@@ -5,6 +5,9 @@
                  the left track at 400 m and one 8 mm high, 1.0 m long under the right at 600 m.
 ``tractor-roll`` the 2008 case: ``half_tractor`` (tractor), 60 km/h, 1 kHz, 1000 m of class C.
 ``quarter-car``  ``quarter_car`` (passenger), 72 km/h, 1 kHz, 1000 m of class C.
+``semitrailer-roll``  the 2008 paper's future work: the example vehicle file
+                 ``tractor_semitrailer`` (a loaded 40 t tractor-semitrailer, built on first use
+                 through ``modelgen build``), 60 km/h, 1 kHz, 1000 m of class C.
 
 The same name, seed and sensor suite give bit-identical measurements.
 """
@@ -13,11 +16,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, is_dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from modelgen.errors import SpecError
+from modelgen.model.examples import example_vehicle
 from modelgen.model.vehicle import as_vehicle
 from modelgen.runtime.core import compiled_geometry
 from modelgen.world.measurement import Measurement
@@ -49,7 +54,9 @@ class Scenario:
         Obstacles on the road (see :mod:`modelgen.world.obstacles`).
     seed : int
         Seeds the road's phases and the sensor noise (noise uses ``seed + 1``).
-    sensors : str
+    sensors : str or path
+        A sensor suite's name (``paper``, ``instrumented``, one the vehicle declares) or a
+        sensor file (:mod:`modelgen.world.sensors`).
     noise : float or mapping
         A scale factor on the default sigmas, or per-channel sigmas.
     """
@@ -63,7 +70,7 @@ class Scenario:
     road_class: str
     obstacles: tuple[Any, ...] = ()
     seed: int = 1
-    sensors: str = "paper"
+    sensors: str | Path = "paper"
     noise: float | Mapping[str, float] = 1.0
     description: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
@@ -87,10 +94,16 @@ SCENARIOS: dict[str, Scenario] = {
         "quarter-car", "quarter_car", "passenger", 72.0, 1000.0, 1000.0, "C",
         description="passenger quarter car, class C road, 72 km/h",
     ),
+    "semitrailer-roll": Scenario(
+        "semitrailer-roll", str(example_vehicle("tractor_semitrailer")), None, 60.0, 1000.0,
+        1000.0, "C",
+        description="loaded tractor-semitrailer in roll and pitch, class C road, 60 km/h",
+    ),
 }
 
 
-def scenario(name: str, seed: int = 1, sensors: str = "paper", **changes: Any) -> Scenario:
+def scenario(name: str, seed: int = 1, sensors: str | Path = "paper", **changes: Any
+             ) -> Scenario:
     """The named scenario with a seed and a sensor suite (and any other field changed)."""
     if name not in SCENARIOS:
         raise SpecError(f"unknown scenario {name!r}; valid: {', '.join(SCENARIOS)}")
@@ -111,7 +124,7 @@ def simulate_drive(sc: Scenario, road: Any = None) -> Measurement:
         if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
             raise SpecError(f"scenario {sc.name}: {field_name} must be > 0, got {value!r}")
     model = as_vehicle(sc.vehicle)
-    sensor_suite(model, sc.sensors)  # an unknown suite fails before simulating
+    suite = sensor_suite(model, sc.sensors)  # an unknown suite fails before simulating
     params = model.load_parameters(sc.params)
     speed = sc.speed_kmh / 3.6
     if model.speed_parameter:
@@ -128,12 +141,12 @@ def simulate_drive(sc: Scenario, road: Any = None) -> Measurement:
     time = np.arange(n) * dt
     u, du = wheel_inputs(road, vehicle_wheels(geometry), time, speed)
     truth = integrate(model, params, u, du, dt)
-    channels, sigmas = measure(model, sc.sensors, truth, sc.seed + 1, sc.noise)
+    channels, sigmas = measure(model, suite, truth, sc.seed + 1, sc.noise, params=params.values)
     meta = {"scenario": sc.name, "seed": sc.seed, "vehicle": model.name, **model.identity(),
             "params": params.name, "params_file": params.path,
             "param_values": dict(params.values), "speed_kmh": sc.speed_kmh,
             "rate_hz": sc.rate_hz, "road_class": sc.road_class, "noise_sigma": sigmas,
-            "sensors": sc.sensors,
+            "sensors": suite.source or suite.name, "channels": suite.descriptions(),
             "obstacles": obstacle_records(sc.obstacles)}
-    return Measurement(model.name, sc.sensors, time, speed * time, np.full(n, speed),
+    return Measurement(model.name, suite.name, time, speed * time, np.full(n, speed),
                        channels, truth, meta)

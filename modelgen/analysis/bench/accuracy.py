@@ -46,10 +46,24 @@ def _observer(measurement: Any, method: str, scheme: str, gains: str) -> Any:
 
 
 def available_estimators(measurement: Any) -> list[str]:
-    """The estimator names the measurement's sensors allow, in :data:`ESTIMATORS` order."""
+    """The estimator names the measurement's sensors allow, in :data:`ESTIMATORS` order: the
+    observers where the channels give every coordinate (the sensor check does not say ``no``
+    and the preprocessing forms y), and the baselines :func:`~modelgen.estimation.baselines.
+    available` lists."""
+    from modelgen.errors import DataError
     from modelgen.estimation.baselines import available
+    from modelgen.estimation.inputs import parameters_of, vehicle_of
+    from modelgen.estimation.preprocess import reconstruction, sensor_check
 
-    return list(OBSERVER_NAMES) + available(measurement)
+    model = vehicle_of(measurement)
+    params = parameters_of(measurement, model)
+    try:
+        sensor_check(measurement, model, params)
+        reconstruction(measurement, model, params)
+        observers = list(OBSERVER_NAMES)
+    except DataError:
+        observers = []
+    return observers + available(measurement)
 
 
 def run_estimator(name: str, measurement: Any, gains: str = "auto") -> Any:
@@ -84,6 +98,7 @@ def run_accuracy(measurement: Any, gains: str = "auto",
     estimator's run time (s).
     """
     from modelgen.analysis.evaluation import accuracy
+    from modelgen.analysis.load_transfer import load_transfer_accuracy
 
     names = available_estimators(measurement) if estimators is None else estimators
     out: dict[str, Any] = {}
@@ -98,6 +113,7 @@ def run_accuracy(measurement: Any, gains: str = "auto",
             continue
         res = accuracy(est, measurement)
         res.metadata["seconds"] = time.perf_counter() - start
+        res.metadata["load_transfer"] = load_transfer_accuracy(est, measurement)
         out[name] = res
     return out
 
@@ -117,7 +133,8 @@ def as_json(name: str, seed: int, sensors: str, gains: str,
         if isinstance(r, str):
             estimators[n] = {"diverged": r}
         else:
-            estimators[n] = {**r.as_dict(), "seconds": round(r.metadata.get("seconds", 0.0), 4)}
+            estimators[n] = {**r.as_dict(), "seconds": round(r.metadata.get("seconds", 0.0), 4),
+                             "load_transfer": r.metadata.get("load_transfer", {})}
     return {"scenario": name, "seed": seed, "sensors": sensors, "gains": gains,
             "best_observer": best_observer(results), "estimators": estimators}
 
@@ -126,8 +143,21 @@ def table(results: dict[str, Any]) -> str:
     """The fixed-width table, in estimator order; a diverged observer shows its message."""
     from modelgen.analysis.evaluation import summarize
 
-    return summarize({n: r if not isinstance(r, str) else f"diverged: {r}"
+    text = summarize({n: r if not isinstance(r, str) else f"diverged: {r}"
                       for n, r in results.items()})
+    scored = {n: r.metadata["load_transfer"] for n, r in results.items()
+              if not isinstance(r, str) and r.metadata.get("load_transfer")}
+    if not scored:
+        return text
+    axles = list(next(iter(scored.values())))
+    first = next(iter(scored.values()))
+    lines = ["# load transfer ratio per axle (the rollover indicator): RMS error of the "
+             "estimate's LTR; true peak " + ", ".join(f"{a} {first[a]['true_peak']:+.3f}"
+                                                     for a in axles),
+             f"{'estimator':<22}" + "".join(f"{a:>16}" for a in axles)]
+    lines += [f"{n:<22}" + "".join(f"{lt[a]['rms_error']:16.4f}" for a in axles)
+              for n, lt in scored.items()]
+    return text + "\n" + "\n".join(lines)
 
 
 def register(suites: argparse._SubParsersAction) -> None:
@@ -152,7 +182,8 @@ def register(suites: argparse._SubParsersAction) -> None:
     p.add_argument("--length", type=float, default=1000.0, help="m (default 1000)")
     p.add_argument("--seed", type=int, default=1, help="road and noise seed (default 1)")
     p.add_argument("--sensors", default="paper",
-                   help="sensor suite: paper (default), instrumented, or one the vehicle declares")
+                   help="sensor suite: paper (default), instrumented, one the vehicle declares, "
+                   "or a sensor file (.toml)")
     p.add_argument("--gains", choices=("auto", "paper"), default="auto",
                    help="observer gains: designed from physics (auto) or the papers' values")
     p.add_argument("--estimators", metavar="NAMES",

@@ -42,6 +42,9 @@ class BaselineEstimate:
     q_hat, qd_hat : ndarray (N, n_q) or None
         Estimated coordinates and rates, when the method has them.
     metadata : dict
+        How it was made (the method's settings, parameters, the sensor check's record).
+    vehicle : str
+        The vehicle's name.
     """
 
     method: str
@@ -52,6 +55,7 @@ class BaselineEstimate:
     q_hat: Array | None = None
     qd_hat: Array | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
+    vehicle: str = ""
 
     def road(self, name: str) -> Array:
         """The road height (m) under the tyre ``name``."""
@@ -61,10 +65,21 @@ class BaselineEstimate:
 
 
 def available(measurement: Any) -> list[str]:
-    """The baselines the measurement's channels allow, in :data:`BASELINES` order."""
+    """The baselines that can run on the measurement's channels, in :data:`BASELINES` order:
+    the inertial profiler where every tyre has a body accelerometer and a laser, the Kalman
+    filter and smoother where the reconstructability check does not say ``no``
+    (:func:`modelgen.estimation.preprocess.channel_verdict`)."""
+    from modelgen.errors import DataError
     from modelgen.estimation.baselines.inertial import has_channels
+    from modelgen.estimation.inputs import parameters_of, vehicle_of
+    from modelgen.estimation.preprocess import channel_verdict
 
     out = ["inertial"] if has_channels(measurement) else []
+    model = vehicle_of(measurement)
+    try:
+        channel_verdict(measurement, model, parameters_of(measurement, model))
+    except DataError:
+        return out
     return out + ["akf", "akf-rts"]
 
 

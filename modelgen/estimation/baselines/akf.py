@@ -25,7 +25,16 @@ Qd = integral_0^dt expm(F s) G Q G^T expm(F s)^T ds by Van Loan's block exponent
 
 Measurement: the observers' y = q (modelgen.estimation.preprocess), y_k = H x_k + v_k, H = [I 0 0],
 R = diag(sigma^2) from the sensor suite's sigmas
-(modelgen.estimation.preprocess.measurement_sigmas).
+(modelgen.estimation.preprocess.measurement_sigmas), when the channels determine every
+coordinate by themselves. Otherwise (accelerometers only, say) the filter takes the channels as
+they are, each a row of H: a displacement e_i on q, a rate e_i on q', a deflection the
+deflection Jacobian's row on q, a laser the corner height's row on q minus the road under the
+tyre, an acceleration (of a coordinate, of the body point above a tyre or at a body point) its
+Jacobian row J times the acceleration rows of F, q'' = F_acc x + M^-1 D w; the road noise fed
+through (J M^-1 D w, white) and the model noise are added to that channel's variance as their
+sampled equivalents q_w |J M^-1 D|^2 / dt and model_noise^2 |J|^2 / dt (their correlation with
+the process noise is neglected). Pre-filtered channels lose their filter's phase first
+(:func:`modelgen.estimation.preprocess.undo_prefilter_phase`).
 
 Filter: steady-state (stationary) Kalman gain from the discrete algebraic Riccati equation,
 P = Ad P Ad^T + Qd - Ad P H^T (H P H^T + R)^-1 H P Ad^T (the predicted covariance),
@@ -139,7 +148,7 @@ def discretize(F: Array, Qc: Array, dt: float) -> tuple[Array, Array]:
 
 def kalman_model(lin: Any, dt: float, speed: float, road_class: str, sigmas: Array, *,
                  road_model: str = "iso", corner: float = DEFAULT_CORNER,
-                 model_noise: float = 0.0) -> KalmanModel:
+                 model_noise: float = 0.0, rows: Array | None = None) -> KalmanModel:
     """Discretize the augmented model and solve for the stationary gains.
 
     Parameters
@@ -151,13 +160,15 @@ def kalman_model(lin: Any, dt: float, speed: float, road_class: str, sigmas: Arr
         Mean forward speed (m/s).
     road_class : str
         ISO 8608 class of the process noise.
-    sigmas : ndarray, (n_q,)
-        Measurement-noise std of y (m or rad); floored at 1e-9 so R stays invertible.
+    sigmas : ndarray, (n_y,)
+        Measurement-noise std of y (SI units); floored at 1e-9 so R stays invertible.
     road_model : {"iso", "random-walk"}
     corner : float
         The shaping filter's corner (cycles/m) for ``road_model="iso"``.
     model_noise : float
         White acceleration noise density on every coordinate (SI units / sqrt(Hz)).
+    rows : ndarray (n_y, 2 + n_q), optional
+        Raw channels instead of y = q (:func:`channel_rows`); default y = q.
     """
     from scipy.linalg import solve_discrete_are
 
@@ -169,12 +180,16 @@ def kalman_model(lin: Any, dt: float, speed: float, road_class: str, sigmas: Arr
     F, Qc = continuous_model(lin, a, q_w, model_noise)
     Ad, Qd = discretize(F, Qc, dt)
     n, m = lin.C.shape
-    H = np.zeros((n, 2 * n + m))
-    H[:, :n] = np.eye(n)
+    if rows is None:
+        H = np.zeros((n, 2 * n + m))
+        H[:, :n] = np.eye(n)
+        extra = np.zeros(n)
+    else:
+        H, extra = measurement_rows(lin, F, rows, a, q_w, model_noise, dt)
     sig = np.asarray(sigmas, float)
-    if sig.shape != (n,) or not np.all(np.isfinite(sig)):
-        raise DataError(f"measurement sigmas must be {n} finite values, got {sig!r}")
-    R = np.diag(np.maximum(sig, 1e-9) ** 2)
+    if sig.shape != (H.shape[0],) or not np.all(np.isfinite(sig)):
+        raise DataError(f"measurement sigmas must be {H.shape[0]} finite values, got {sig!r}")
+    R = np.diag(np.maximum(sig, 1e-9) ** 2 + extra)
     # Yaw-like coordinates without stiffness make Qd singular in places; a tiny regularization
     # keeps the Riccati solver's pencil well posed without changing the gains measurably.
     P = solve_discrete_are(Ad.T, H.T, Qd + 1e-18 * np.eye(Ad.shape[0]), R)
@@ -184,6 +199,58 @@ def kalman_model(lin: Any, dt: float, speed: float, road_class: str, sigmas: Arr
     Pf = P - K @ H @ P
     J = np.linalg.solve(P, Ad @ Pf).T  # Pf Ad^T P^-1 (P symmetric)
     return KalmanModel(Ad, Qd, H, R, P, K, J, n, m)
+
+
+#: Kind codes of :func:`channel_rows`: what a raw channel measures of the state [q, q', u].
+DISPLACEMENT, RATE, ACCELERATION, LASER = 0, 1, 2, 3
+
+
+def channel_rows(model: Any, channels: list[Any], geometry: Any, values: Any) -> Array:
+    """Per raw channel: its kind code, the tyre under a laser (else -1) and its Jacobian row,
+    one array (n_y, 2 + n_q)."""
+    from modelgen.world.sensors import body_point
+
+    n = len(model.coordinates)
+    out = []
+    for ch in channels:
+        row, code, tyre = None, DISPLACEMENT, -1
+        if ch.kind in ("displacement", "rate") or (ch.kind == "acceleration" and ch.of):
+            row = np.eye(n)[model.coordinates.index(ch.of)]
+            code = {"displacement": DISPLACEMENT, "rate": RATE}.get(ch.kind, ACCELERATION)
+        elif ch.kind == "deflection":
+            row = geometry.deflection_jacobian[model.inputs.index(ch.of)]
+        elif ch.kind == "laser":
+            tyre = model.inputs.index(ch.at)
+            row, code = geometry.corner_jacobian[tyre], LASER
+        elif ch.at_point:
+            row = geometry.body_point_jacobian(*body_point(ch, values), where=ch.name)
+            code = ACCELERATION
+        else:
+            row, code = geometry.corner_jacobian[model.inputs.index(ch.at)], ACCELERATION
+        out.append(np.concatenate([[code, tyre], row]))
+    return np.array(out)
+
+
+def measurement_rows(lin: Any, F: Array, rows: Array, a: float, q_w: float,
+                     model_noise: float, dt: float) -> tuple[Array, Array]:
+    """H (n_y, n_x) of raw channels and the variance their noise-fed accelerations add
+    (module doc)."""
+    n, m = lin.C.shape
+    Minv_D = np.linalg.solve(lin.M, lin.D)
+    H = np.zeros((rows.shape[0], 2 * n + m))
+    extra = np.zeros(rows.shape[0])
+    for k, (code, tyre, *jac) in enumerate(rows):
+        J = np.asarray(jac)
+        if code == DISPLACEMENT or code == LASER:
+            H[k, :n] = J
+            if code == LASER:
+                H[k, 2 * n + int(tyre)] = -1.0
+        elif code == RATE:
+            H[k, n:2 * n] = J
+        else:
+            H[k] = J @ F[n:2 * n]
+            extra[k] = (q_w * np.sum((J @ Minv_D) ** 2) + model_noise**2 * np.sum(J**2)) / dt
+    return H, extra
 
 
 def filter_smooth(km: KalmanModel, Y: Array, x0: Array, smooth: bool) -> tuple[Array, Array]:
@@ -231,7 +298,8 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     road_model, corner, model_noise
         See :func:`kalman_model`.
     params : str or ParameterSet, optional
-        The vehicle's parameter set (default: the measurement's, with ``v`` set to its speed).
+        The vehicle's parameter set (default: the measurement's); its speed parameter, if the
+        vehicle has one, is set to the drive's mean speed unless the set overrides it.
     sigmas : mapping of channel to sigma, optional
         Default ``measurement.metadata['noise_sigma']``.
 
@@ -241,28 +309,66 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
         ``u`` (N, n_u) m, ``q_hat``, ``qd_hat`` (N, n_q).
     """
     from modelgen.estimation.inputs import parameters_of, vehicle_of
-    from modelgen.estimation.preprocess import measured_coordinates, measurement_sigmas
-    from modelgen.runtime.core import compiled_linear_model
+    from modelgen.estimation.preprocess import (
+        channel_sigmas,
+        channel_values,
+        channel_verdict,
+        measured_coordinates,
+        measurement_sigmas,
+        reconstruction,
+    )
+    from modelgen.runtime.core import compiled_model
 
     measurement.validate()
     model = vehicle_of(measurement)
     pset = parameters_of(measurement, model, params)
     speed = float(np.mean(measurement.speed))
-    if model.speed_parameter and params is None:
-        pset = pset.replace(**{model.speed_parameter: speed})
-    lin, _ = compiled_linear_model(model, pset)
-    Y = measured_coordinates(measurement, model, pset)
-    sig = measurement_sigmas(measurement, model, pset, sigmas)
+    role = model.speed_parameter  # the drive's speed, unless the set overrides it explicitly
+    if role and pset.sources.get(role) != "override":
+        pset = pset.replace(**{role: speed})
+    lin, _, geometry = compiled_model(model, pset)
+    verdict = channel_verdict(measurement, model, pset)  # refuses a "no"
     rc = road_class or measurement.metadata.get("road_class") or "C"
+    try:
+        plan = reconstruction(measurement, model, pset, sigmas)
+    except DataError:
+        plan = None
+    if plan is not None and plan.dynamic is None:
+        Y = measured_coordinates(measurement, model, pset)
+        sig = measurement_sigmas(measurement, model, pset, sigmas)
+        rows, used = None, "coordinates"
+    else:
+        channels = raw_channels(measurement, model)
+        stated = dict(channel_sigmas(measurement) if sigmas is None else sigmas)
+        Y = np.column_stack([channel_values(measurement, c) for c in channels])
+        sig = np.array([stated.get(c.name, c.sigma) for c in channels])
+        rows, used = channel_rows(model, channels, geometry, pset.values), "channels"
     km = kalman_model(lin, measurement.dt, speed, rc, sig, road_model=road_model,
-                      corner=corner, model_noise=model_noise)
+                      corner=corner, model_noise=model_noise, rows=rows)
     n, m = km.n_q, km.n_u
     x0 = np.zeros(2 * n + m)
-    x0[:n] = Y[0]
+    if rows is None:
+        x0[:n] = Y[0]
     _, X = filter_smooth(km, np.ascontiguousarray(Y, float), x0, smooth)
     name = "akf-rts" if smooth else "akf"
     return BaselineEstimate(name, np.asarray(measurement.time, float),
                             np.asarray(measurement.distance, float), X[:, 2 * n:], model.inputs,
                             X[:, :n], X[:, n:2 * n],
                             {"road_class": rc, "road_model": road_model, "sigmas": sig.tolist(),
-                             "model_noise": model_noise})
+                             "model_noise": model_noise, "measurement": used,
+                             "sensors": {"verdict": verdict.verdict, "inputs": verdict.inputs,
+                                         "channels": list(verdict.channels)},
+                             "params": pset.name, "param_values": dict(pset.values)},
+                            model.name)
+
+
+def raw_channels(measurement: Any, model: Any) -> list[Any]:
+    """The channels of a measurement the filter can take as they are, in file order."""
+    from modelgen.world.sensors import channel_catalog
+
+    catalog = channel_catalog(model, measurement.metadata.get("channels") or ())
+    found = [catalog[n] for n in measurement.channels if n in catalog]
+    if not found:
+        raise DataError(f"no channel of the measurement is a known sensor of {model.name}; "
+                        f"present: {', '.join(measurement.channels)}")
+    return found

@@ -19,7 +19,8 @@ reflection flips the long-wave curvature at the ends and the high-pass rings on 
 instrumented quarter car (class C) that left 1.3 mm of in-band error over the last 100 m and
 0.18-0.43 mm over the whole drive; with the extension 0.06-0.07 mm.
 
-Channels (``instrumented`` suite): ``acc_body_<w>_mps2`` and ``laser_<w>_m`` for every tyre w.
+Channels: per tyre w a body accelerometer above it and a laser (the ``instrumented`` suite's
+``acc_body_<w>_mps2`` and ``laser_<w>_m``, or any columns a sensor file describes so).
 The laser reads the road under the sensor, beside the tyre; in the simulation it sits on the
 wheel's track at the axle, so it reads the road the tyre rolls on (no tyre enveloping).
 
@@ -48,11 +49,27 @@ def _inputs(measurement: Any) -> tuple[str, ...]:
     return vehicle_of(measurement).inputs
 
 
+def profiler_channels(measurement: Any) -> dict[str, tuple[str | None, str | None]]:
+    """Per tyre, the measurement's body accelerometer above it and its laser (channel names,
+    None where there is none), whatever the columns are called (the measurement's channel
+    descriptions, else the default names)."""
+    from modelgen.estimation.inputs import vehicle_of
+    from modelgen.world.sensors import channel_catalog
+
+    model = vehicle_of(measurement)
+    catalog = channel_catalog(model, measurement.metadata.get("channels") or ())
+    present = [catalog[n] for n in measurement.channels if n in catalog]
+
+    def find(kind: str, w: str) -> str | None:
+        return next((c.name for c in present if c.kind == kind and c.of is None and c.at == w),
+                    None)
+
+    return {w: (find("acceleration", w), find("laser", w)) for w in model.inputs}
+
+
 def has_channels(measurement: Any) -> bool:
     """Whether every tyre has a body accelerometer and a laser channel."""
-    inputs = _inputs(measurement)
-    return all(f"acc_body_{w}_mps2" in measurement.channels and
-               f"laser_{w}_m" in measurement.channels for w in inputs)
+    return all(a and b for a, b in profiler_channels(measurement).values())
 
 
 def inertial_profile(measurement: Any, *, longest_wave_m: float = DEFAULT_LONGEST_WAVE
@@ -86,11 +103,14 @@ def inertial_profile(measurement: Any, *, longest_wave_m: float = DEFAULT_LONGES
     if not (longest_wave_m > 0 and np.isfinite(longest_wave_m)):
         raise SpecError(f"longest_wave_m must be > 0 m, got {longest_wave_m!r}")
     inputs = _inputs(measurement)
-    if not has_channels(measurement):
-        need = [f"{k}_{w}_{s}" for w in inputs for k, s in (("acc_body", "mps2"),
-                                                            ("laser", "m"))]
-        raise DataError(f"the inertial profiler needs the channels {need} (the instrumented "
-                        f"suite); present: {', '.join(measurement.channels)}")
+    pairs = profiler_channels(measurement)
+    lacking = [f"{what} above {w} ({default.format(w)})" for w, (a, b) in pairs.items()
+               for what, default, name in (("a body accelerometer", "acc_body_{}_mps2", a),
+                                           ("a laser", "laser_{}_m", b)) if name is None]
+    if lacking:
+        raise DataError(f"the inertial profiler needs per tyre a body accelerometer and a laser "
+                        f"above it; missing {', '.join(lacking)}; present: "
+                        f"{', '.join(measurement.channels)}")
     measurement.validate()
     time = np.asarray(measurement.time, float)
     speed = np.asarray(measurement.speed, float)
@@ -98,8 +118,8 @@ def inertial_profile(measurement: Any, *, longest_wave_m: float = DEFAULT_LONGES
     s = cumulative_trapezoid(speed, time, initial=0.0)
     if s[-1] <= 0:
         raise DataError("the vehicle does not move: no distance to filter over")
-    acc = np.column_stack([measurement.channels[f"acc_body_{w}_mps2"] for w in inputs])
-    laser = np.column_stack([measurement.channels[f"laser_{w}_m"] for w in inputs])
+    acc = np.column_stack([measurement.channels[pairs[w][0]] for w in inputs])
+    laser = np.column_stack([measurement.channels[pairs[w][1]] for w in inputs])
     height = cumulative_trapezoid(cumulative_trapezoid(acc, dx=dt, axis=0, initial=0.0),
                                   dx=dt, axis=0, initial=0.0)
     raw = height - laser
@@ -115,4 +135,5 @@ def inertial_profile(measurement: Any, *, longest_wave_m: float = DEFAULT_LONGES
         filtered = bandpass(ext, extend_smoothly(profile, pad, fit), None, longest_wave_m)
         u[:, j] = np.interp(s, grid, filtered[pad:pad + grid.size])
     return BaselineEstimate("inertial", time, np.asarray(measurement.distance, float), u, inputs,
-                            metadata={"longest_wave_m": float(longest_wave_m)})
+                            metadata={"longest_wave_m": float(longest_wave_m)},
+                            vehicle=str(measurement.vehicle))
