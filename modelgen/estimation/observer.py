@@ -24,7 +24,7 @@ from modelgen import __version__
 from modelgen.errors import CoreError, DataError, SpecError
 from modelgen.estimation.estimate import Estimate
 from modelgen.estimation.gain_design import design_bounds
-from modelgen.estimation.preprocess import measured_coordinates, sensor_check
+from modelgen.estimation.preprocess import checked_plan, measured_coordinates
 from modelgen.metrics.iso8608 import ROAD_CLASSES
 from modelgen.model.parameters import ParameterSet
 from modelgen.model.vehicle import VehicleModel, as_vehicle
@@ -230,8 +230,8 @@ class Observer:
             raise DataError(f"measurement is of vehicle {measurement.vehicle!r}, the observer "
                             f"of {self.model.name!r}")
         measurement.validate()
-        record = sensor_check(measurement, self.model, self.params)
-        Y = measured_coordinates(measurement, self.model, self.params)
+        plan, record = checked_plan(measurement, self.model, self.params)
+        Y = measured_coordinates(measurement, self.model, self.params, plan=plan)
         return np.ascontiguousarray(Y, dtype=np.float64), record
 
     def initial_state(self, y0: Array) -> Array:

@@ -514,6 +514,13 @@ def sensor_check(meas: Any, model: VehicleModel, params: ParameterSet) -> dict[s
     DataError
         When the verdict is ``no``, or the channels leave a coordinate y needs undetermined.
     """
+    return checked_plan(meas, model, params)[1]
+
+
+def checked_plan(meas: Any, model: VehicleModel, params: ParameterSet
+                 ) -> tuple[Reconstruction, dict[str, Any]]:
+    """The reconstruction plan and the :func:`sensor_check` record, computed once (the plan
+    goes on to :func:`measured_coordinates`)."""
     verdict = channel_verdict(meas, model, params)
     plan = reconstruction(meas, model, params)
     record: dict[str, Any] = {"verdict": verdict.verdict, "inputs": verdict.inputs,
@@ -524,11 +531,12 @@ def sensor_check(meas: Any, model: VehicleModel, params: ParameterSet) -> dict[s
         record["zero_dynamics"] = [model.coordinates[i] for i in plan.dynamic.unknown]
     if plan.prefiltered:
         record["prefilters_compensated"] = sorted(plan.prefiltered)
-    return record
+    return plan, record
 
 
 def measured_coordinates(meas: Any, model: VehicleModel, params: ParameterSet,
-                         longest_wave_m: float = DEFAULT_LONGEST_WAVE) -> Array:
+                         longest_wave_m: float = DEFAULT_LONGEST_WAVE,
+                         plan: Reconstruction | None = None) -> Array:
     """The observers' measurement y (N, n_q) from a measurement's channels (module doc).
 
     Parameters
@@ -539,13 +547,15 @@ def measured_coordinates(meas: Any, model: VehicleModel, params: ParameterSet,
         The vehicle's parameters (its geometry).
     longest_wave_m : float
         Drift-removal limit (m) of integrated accelerations.
+    plan : Reconstruction, optional
+        :func:`reconstruction` of this measurement, if already made.
 
     Raises
     ------
     DataError
         Naming the coordinates left undetermined and the channels that would determine them.
     """
-    plan = reconstruction(meas, model, params)
+    plan = reconstruction(meas, model, params) if plan is None else plan
     b = np.column_stack([_channel(meas, n, plan) for n in plan.channels])
     if plan.direct:
         return b
@@ -635,16 +645,17 @@ def _smooth_derivatives(q: Array, dt: float, speed: float) -> tuple[Array, Array
 
 
 def measurement_sigmas(meas: Any, model: VehicleModel, params: ParameterSet,
-                       sigmas: Mapping[str, float] | None = None) -> Array:
+                       sigmas: Mapping[str, float] | None = None,
+                       plan: Reconstruction | None = None) -> Array:
     """White-noise-equivalent std (m or rad) of each coordinate of y, shape (n_q,).
 
     From the channels' sigmas (default those the measurement states, else the channels' own)
     through the least squares of :func:`measured_coordinates`: cov(y) = G diag(sigma^2) G^T,
     an integrated acceleration counted with its in-band part (:func:`integrated_noise_sigma`).
     A zeroed coordinate gets the smallest sigma of the others. Used as the measurement noise of
-    the Kalman baseline.
+    the Kalman baseline. ``plan``: :func:`reconstruction` with these ``sigmas``, if made.
     """
-    plan = reconstruction(meas, model, params, sigmas)
+    plan = reconstruction(meas, model, params, sigmas) if plan is None else plan
     if plan.direct:
         return plan.sigma.copy()
     var = (plan.G**2) @ plan.sigma**2

@@ -53,13 +53,12 @@ def available_estimators(measurement: Any) -> list[str]:
     from modelgen.errors import DataError
     from modelgen.estimation.baselines import available
     from modelgen.estimation.inputs import parameters_of, vehicle_of
-    from modelgen.estimation.preprocess import reconstruction, sensor_check
+    from modelgen.estimation.preprocess import sensor_check
 
     model = vehicle_of(measurement)
     params = parameters_of(measurement, model)
     try:
-        sensor_check(measurement, model, params)
-        reconstruction(measurement, model, params)
+        sensor_check(measurement, model, params)  # the verdict and the plan of y
         observers = list(OBSERVER_NAMES)
     except DataError:
         observers = []

@@ -334,8 +334,8 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     except DataError:
         plan = None
     if plan is not None and plan.dynamic is None:
-        Y = measured_coordinates(measurement, model, pset)
-        sig = measurement_sigmas(measurement, model, pset, sigmas)
+        Y = measured_coordinates(measurement, model, pset, plan=plan)
+        sig = measurement_sigmas(measurement, model, pset, sigmas, plan=plan)
         rows, used = None, "coordinates"
     else:
         channels = raw_channels(measurement, model)
