@@ -46,6 +46,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "an ECU")
     p.add_argument("--baked", action="store_true",
                    help="run the variant with the default parameter set compiled in")
+    p.add_argument("--causal", action="store_true",
+                   help="run the ECU's pipeline (modelgen export): causal preprocessing, the "
+                   "gain schedule over --speed-range, the observer at --precision (f32 for "
+                   "what the exported package computes)")
+    p.add_argument("--speed-range", default="20..130", metavar="LOW..HIGH",
+                   help="with --causal: the schedule's speed range in km/h (default 20..130)")
     p.add_argument("--out", type=Path, required=True, help="estimate file (.csv or .erd)")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.set_defaults(func=run)
@@ -71,6 +77,11 @@ def run(args: argparse.Namespace) -> int:
         meas = describe_channels(meas, model, args.sensors, where)
     params = recorded_parameters(meas.metadata, model, where, args.params)
     baseline = args.estimator in BASELINES
+    if args.causal and (baseline or args.baked or args.gains != "auto"):
+        from modelgen.errors import SpecError
+
+        raise SpecError("--causal runs an observer with scheduled auto gains: drop "
+                        "--baked/--gains or choose an observer (--estimator)")
     try:
         if baseline:
             options = {} if args.estimator == "inertial" else {
@@ -81,8 +92,15 @@ def run(args: argparse.Namespace) -> int:
             obs = Observer(model, args.estimator, args.scheme, args.gains, params,
                            precision=args.precision, baked=args.baked,
                            road_class=args.road_class)
-            est = obs.run(meas, progress=_progress(len(meas), getattr(args, "quiet", False)))
-            label = f"{args.estimator}-{args.scheme}"
+            if args.causal:
+                from modelgen.ecu.mirror import EcuConfig, causal_estimate
+                from modelgen.ecu.schedule import parse_speed_range
+
+                est = causal_estimate(obs, meas, EcuConfig(parse_speed_range(args.speed_range)))
+            else:
+                est = obs.run(meas, progress=_progress(len(meas),
+                                                       getattr(args, "quiet", False)))
+            label = f"{args.estimator}-{args.scheme}{' causal' if args.causal else ''}"
     except DataError as exc:  # e.g. channels the estimator needs are missing: name the file
         raise DataError(f"{where}: {exc}") from None
     save_estimate(args.out, est, model.coordinate_units, force=args.force,

@@ -1,3 +1,3 @@
-"""Benchmark suites behind ``modelgen bench``: one module per suite (accuracy, speed)."""
+"""Benchmark suites behind ``modelgen bench``: one module per suite (accuracy, speed, ecu)."""
 
-SUITES = ("accuracy", "speed")
+SUITES = ("accuracy", "speed", "ecu")
