@@ -29,7 +29,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--speed-step", type=float, default=10.0, metavar="KMH",
                    help="spacing of the schedule's nodes in km/h (default 10)")
     p.add_argument("--rate", type=float, default=1000.0, metavar="HZ",
-                   help="sample rate the package runs at (default 1000)")
+                   help="sample rate the package runs at, in Hz (default 1000)")
     p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     p.add_argument("--force", action="store_true",
                    help="replace a non-empty folder that holds no earlier export")

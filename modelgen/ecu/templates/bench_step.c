@@ -2,7 +2,6 @@
  * the run: the benchmark loop's frame and the step's) and markers around each step for counting the instructions it
  * executes (modelgen bench ecu runs this under QEMU with an instruction trace). */
 #include <stdint.h>
-#include <string.h>
 #include "@P@.h"
 #include "golden.h"
 #include "mg_io.h"
@@ -26,13 +25,6 @@ __attribute__((noinline)) void mg_bench_begin(void)
 __attribute__((noinline)) void mg_bench_end(void)
 {
     __asm volatile ("" ::: "memory");
-}
-
-static float from_bits(uint32_t u)
-{
-    float f;
-    (void)memcpy(&f, &u, sizeof f);
-    return f;
 }
 
 /* The stack pointer of the caller. */
@@ -75,12 +67,12 @@ __attribute__((noinline)) static uint32_t run(uint32_t first, uint32_t n, int ma
     uint32_t status = 0U;
     for (k = 0U; (k < first + n) && (k < GOLDEN_N); k++) {
         for (i = 0U; i < @M@_NY; i++) {
-            y[i] = from_bits(golden_y[k][i]);
+            y[i] = mg_io_float(golden_y[k][i]);
         }
         if (marked && (k >= first)) {
             mg_bench_begin();
         }
-        status |= @P@_step(&state, y, from_bits(golden_speed[k]), road, loads);
+        status |= @P@_step(&state, y, mg_io_float(golden_speed[k]), road, loads);
         if (marked && (k >= first)) {
             mg_bench_end();
         }

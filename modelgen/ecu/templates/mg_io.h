@@ -4,6 +4,7 @@
 #define MG_IO_H
 
 #include <stdint.h>
+#include <string.h>
 
 #ifdef MG_SEMIHOSTING
 static inline uint32_t mg_semihost(uint32_t op, const void *arg)
@@ -42,6 +43,21 @@ static inline void mg_exit(int code)
     exit(code);
 }
 #endif
+
+/* A float from its bits and back (the golden data are stored as bits). */
+static inline float mg_io_float(uint32_t u)
+{
+    float f;
+    (void)memcpy(&f, &u, sizeof f);
+    return f;
+}
+
+static inline uint32_t mg_io_bits(float f)
+{
+    uint32_t u;
+    (void)memcpy(&u, &f, sizeof u);
+    return u;
+}
 
 /* Decimal text of an unsigned number into buf (at least 11 chars); returns buf. */
 static inline char *mg_utoa(uint32_t v, char *buf)

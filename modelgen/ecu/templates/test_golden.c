@@ -2,24 +2,9 @@
  * the recorded outputs bit for bit (road, loads and status of every sample). Exit status 0
  * when all agree, 1 otherwise; the first differences are printed. */
 #include <stdint.h>
-#include <string.h>
 #include "@P@.h"
 #include "golden.h"
 #include "mg_io.h"
-
-static float from_bits(uint32_t u)
-{
-    float f;
-    (void)memcpy(&f, &u, sizeof f);
-    return f;
-}
-
-static uint32_t to_bits(float f)
-{
-    uint32_t u;
-    (void)memcpy(&u, &f, sizeof u);
-    return u;
-}
 
 static @P@_state state;
 
@@ -36,12 +21,12 @@ int main(void)
         uint32_t status;
         uint32_t wrong = 0U;
         for (i = 0U; i < @M@_NY; i++) {
-            y[i] = from_bits(golden_y[k][i]);
+            y[i] = mg_io_float(golden_y[k][i]);
         }
-        status = @P@_step(&state, y, from_bits(golden_speed[k]), road, loads);
+        status = @P@_step(&state, y, mg_io_float(golden_speed[k]), road, loads);
         for (i = 0U; i < @M@_NU; i++) {
-            wrong += (to_bits(road[i]) != golden_road[k][i]) ? 1U : 0U;
-            wrong += (to_bits(loads[i]) != golden_loads[k][i]) ? 1U : 0U;
+            wrong += (mg_io_bits(road[i]) != golden_road[k][i]) ? 1U : 0U;
+            wrong += (mg_io_bits(loads[i]) != golden_loads[k][i]) ? 1U : 0U;
         }
         wrong += (status != golden_status[k]) ? 1U : 0U;
         if ((wrong != 0U) && (bad < 5U)) {
