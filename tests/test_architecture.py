@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "modelgen"
 #: Bottom up: a module may import its own layer and the ones before it.
 LAYERS = ("errors", "io", "metrics", "model", "observers", "codegen", "runtime", "world",
-          "estimation", "ecu", "analysis", "cli")
+          "estimation", "ecu", "fleet", "analysis", "cli")
 FACADE = {"modelgen", "modelgen.__main__", "modelgen.mechanics"}
 #: The only modules allowed to import CasADi.
 CASADI_LAYER = "codegen"

@@ -13,6 +13,7 @@ against distance (mm, uniform spacing; a variable-speed drive is resampled), the
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -97,6 +98,32 @@ def save_estimate(path: str | os.PathLike[str], est: Estimate | BaselineEstimate
                                                     encode_metadata(meta).items()])
         return write_erd(path, profile, force=force)
     raise SpecError(f"{path}: unknown estimate format {suffix!r}; valid: .csv, .erd")
+
+
+def stream_estimate_csv(path: str | os.PathLike[str], pieces: Iterable[Estimate],
+                        units: tuple[str, ...], *, force: bool = False) -> Iterator[Estimate]:
+    """Write an observer's estimate given as consecutive pieces (:meth:`Observer.stream`) to
+    a CSV, piece by piece, yielding each piece once written: the file's text is
+    :func:`save_estimate`'s for the whole, and it appears (atomically) only when the last
+    piece is written; an error or an abandoned iteration leaves no file."""
+    from modelgen.io.atomic import atomic_open
+    from modelgen.io.csv import TIME_COLUMN, csv_header, write_csv_rows
+
+    where = f"{path}: "
+    with atomic_open(path, "w", force=force) as handle:
+        names, first = None, 0
+        for est in pieces:
+            cols = estimate_columns(est, units)
+            if names is None:
+                meta = {"vehicle": est.vehicle, "observer": est.method, "scheme": est.scheme,
+                        "estimator": f"{est.method}-{est.scheme}", **est.metadata}
+                names = [TIME_COLUMN, *cols]
+                handle.write(csv_header(names, encode_metadata(meta), where))
+            write_csv_rows(handle, est.time, cols, names, first, where)
+            first += len(est.time)
+            yield est
+        if names is None:
+            raise DataError(f"{where}no samples to write")
 
 
 def distance_profiles(est: Any) -> tuple[np.ndarray, np.ndarray]:

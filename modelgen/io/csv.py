@@ -26,7 +26,7 @@ import os
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -34,8 +34,9 @@ from modelgen.errors import DataError, SpecError
 from modelgen.io.atomic import atomic_open
 
 __all__ = [
-    "FORMAT_TAG", "TIME_COLUMN", "UNIT_SUFFIXES", "Table", "read_measurement_csv",
-    "require_channels", "split_unit", "write_measurement_csv",
+    "FORMAT_TAG", "TIME_COLUMN", "UNIT_SUFFIXES", "Table", "csv_header", "iter_measurement_csv",
+    "read_measurement_csv", "require_channels", "split_unit", "write_csv_rows",
+    "write_measurement_csv",
 ]
 
 #: Known unit suffixes of column names and the SI unit each one stands for.
@@ -184,29 +185,43 @@ def read_measurement_csv(path: str | os.PathLike[str]) -> Table:
     """
     where = f"{path}: "
     lines = Path(path).read_text(encoding="utf-8").splitlines()
-    metadata: dict[str, str] = {}
-    i = 0
-    while i < len(lines) and (lines[i].startswith("#") or not lines[i].strip()):
-        key, colon, value = lines[i][1:].partition(":")
-        if colon and key.strip():
-            key = key.strip()
-            if key in metadata:
-                raise DataError(f"{where}line {i + 1}: metadata key {key!r} given twice")
-            metadata[key] = value.strip()
-        i += 1
-    if i == len(lines):
-        raise DataError(f"{where}empty file: no header row and no data")
-    tag = metadata.pop("format", FORMAT_TAG)
-    if tag != FORMAT_TAG:
-        raise DataError(f"{where}format {tag!r} is not supported (expected {FORMAT_TAG!r})")
-    names = [c.strip() for c in lines[i].split(",")]
-    _check_schema(names, where)
+    metadata, names, i = _read_header(iter(lines), where)
     rows = lines[i + 1:]
     while rows and not rows[-1].strip():
         rows.pop()
     first = i + 2
     if not rows:
         raise DataError(f"{where}no data rows after the header (line {i + 1})")
+    return _table(rows, names, first, where, metadata, str(path))
+
+
+def _read_header(lines: Iterator[str], where: str) -> tuple[dict[str, str], list[str], int]:
+    """The metadata, the column names and the header's 0-based line index."""
+    metadata: dict[str, str] = {}
+    i = 0
+    line = None
+    for i, line in enumerate(lines):  # noqa: B007 - i is the header's index afterwards
+        if not (line.startswith("#") or not line.strip()):
+            break
+        key, colon, value = line[1:].partition(":")
+        if colon and key.strip():
+            key = key.strip()
+            if key in metadata:
+                raise DataError(f"{where}line {i + 1}: metadata key {key!r} given twice")
+            metadata[key] = value.strip()
+    else:
+        raise DataError(f"{where}empty file: no header row and no data")
+    tag = metadata.pop("format", FORMAT_TAG)
+    if tag != FORMAT_TAG:
+        raise DataError(f"{where}format {tag!r} is not supported (expected {FORMAT_TAG!r})")
+    names = [c.strip() for c in line.split(",")]
+    _check_schema(names, where)
+    return metadata, names, i
+
+
+def _table(rows: list[str], names: list[str], first: int, where: str,
+           metadata: dict[str, str], source: str) -> Table:
+    """The rows (line ``first`` onward) as a Table, every value checked."""
     blank = next((k for k, row in enumerate(rows) if not row.strip()), None)
     if blank is not None:
         raise DataError(f"{where}line {first + blank} is empty; expected {len(names)} fields")
@@ -220,7 +235,79 @@ def read_measurement_csv(path: str | os.PathLike[str]) -> Table:
     _check_values(data, names, first, where)
     columns = {n: np.ascontiguousarray(data[:, j]) for j, n in enumerate(names) if n != TIME_COLUMN}
     time = np.ascontiguousarray(data[:, names.index(TIME_COLUMN)])
-    return Table(time, columns, metadata, source=str(path))
+    return Table(time, columns, metadata, source=source)
+
+
+def iter_measurement_csv(path: str | os.PathLike[str], chunk_rows: int) -> Iterator[Table]:
+    """Read a measurement CSV in chunks of ``chunk_rows`` rows (the last chunk takes the
+    remainder; a remainder of one row joins the chunk before it), each a Table with the file's
+    metadata: the values of :func:`read_measurement_csv`, with the same checks and messages
+    (line numbers of the whole file), in memory one chunk at a time."""
+    from itertools import islice
+
+    if chunk_rows < 2:
+        raise SpecError(f"chunk_rows must be >= 2, got {chunk_rows!r}")
+    where = f"{path}: "
+    with Path(path).open(encoding="utf-8") as fh:
+        metadata, names, i = _read_header(fh, where)
+        first, previous, pending = i + 2, None, None
+        while True:
+            rows = [r.rstrip("\n") for r in islice(fh, chunk_rows)]
+            full = len(rows) == chunk_rows
+            if not full:
+                while rows and not rows[-1].strip():
+                    rows.pop()
+            if rows:
+                table = _table(rows, names, first, where, metadata, str(path))
+                if previous is not None and not table.time[0] > previous:
+                    raise DataError(f"{where}time is not strictly increasing at line {first} "
+                                    f"({float(table.time[0])!r} s after {previous!r} s); sort "
+                                    "the rows by time and remove duplicate samples")
+                previous, first = float(table.time[-1]), first + len(rows)
+                if pending is None:
+                    pending = table
+                elif len(rows) < 2:
+                    pending = _joined(pending, table)
+                else:
+                    yield pending
+                    pending = table
+            if not full:
+                break
+        if pending is None:
+            raise DataError(f"{where}no data rows after the header (line {i + 1})")
+        yield pending
+
+
+def _joined(a: Table, b: Table) -> Table:
+    return Table(np.concatenate([a.time, b.time]),
+                 {k: np.concatenate([v, b.columns[k]]) for k, v in a.columns.items()},
+                 a.metadata, source=a.source)
+
+
+def csv_header(names: list[str], metadata: Mapping[str, object] | None, where: str) -> str:
+    """The metadata lines and the header row of a measurement CSV (validated)."""
+    _check_schema(names, where, travel=True)
+    header = [f"# format: {FORMAT_TAG}"]
+    for key, value in (metadata or {}).items():
+        text = str(value)
+        if (not isinstance(key, str) or not key.strip() or ":" in key or key != key.strip()
+                or key == "format" or "\n" in key or "\n" in text or "\r" in text):
+            raise SpecError(f"{where}metadata {key!r}: keys are non-empty strings without ':' "
+                            "or surrounding blanks ('format' is reserved), values one line")
+        header.append(f"# {key}: {text}")
+    header.append(",".join(names))
+    return "\n".join(header) + "\n"
+
+
+def write_csv_rows(handle: IO[str], time: np.ndarray, channels: Mapping[str, np.ndarray],
+                   names: list[str], first: int, where: str) -> None:
+    """Append rows (the columns ``names`` after time) to an open measurement CSV, checked;
+    ``first`` numbers the first row in messages. The same text as
+    :func:`write_measurement_csv` writes for those rows."""
+    t = np.asarray(time, dtype=np.float64)
+    data = np.column_stack([t] + [np.asarray(channels[n], dtype=np.float64) for n in names[1:]])
+    _check_values(data, names, first, where, "sample")
+    np.savetxt(handle, data, fmt="%.17g", delimiter=",")
 
 
 def write_measurement_csv(path: str | os.PathLike[str], time: np.ndarray,
@@ -263,16 +350,8 @@ def write_measurement_csv(path: str | os.PathLike[str], time: np.ndarray,
         raise DataError(f"{where}no samples to write")
     data = np.column_stack(arrays)
     _check_values(data, names, 0, where, "sample")
-    header = [f"# format: {FORMAT_TAG}"]
-    for key, value in (metadata or {}).items():
-        text = str(value)
-        if (not isinstance(key, str) or not key.strip() or ":" in key or key != key.strip()
-                or key == "format" or "\n" in key or "\n" in text or "\r" in text):
-            raise SpecError(f"{where}metadata {key!r}: keys are non-empty strings without ':' "
-                            "or surrounding blanks ('format' is reserved), values one line")
-        header.append(f"# {key}: {text}")
-    header.append(",".join(names))
+    header = csv_header(names, metadata, where)
     with atomic_open(path, "w", force=force) as handle:
-        handle.write("\n".join(header) + "\n")
+        handle.write(header)
         np.savetxt(handle, data, fmt="%.17g", delimiter=",")
     return Path(path)

@@ -13,6 +13,7 @@ docs/formats.md.
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -76,6 +77,52 @@ def load_measurement(path: str | os.PathLike[str], vehicle: str | None = None,
         table = read_measurement_mdf(path)
     else:
         raise DataError(f"{path}: unknown measurement format {suffix!r}; valid: .csv, .mf4")
+    meas = _measurement(path, table, vehicle, speed_kmh)
+    _check_rate(path, meas.metadata, meas.dt)
+    return meas
+
+
+def iter_measurement(path: str | os.PathLike[str], vehicle: str | None = None,
+                     speed_kmh: float | None = None, chunk_rows: int = 60_000
+                     ) -> Iterator[Measurement]:
+    """A measurement CSV as consecutive pieces of ``chunk_rows`` samples, one in memory at a
+    time: concatenated, the pieces are :func:`load_measurement`'s arrays bit for bit (the
+    distance from the speed is accumulated across pieces in the same order).
+
+    Raises
+    ------
+    DataError
+        As :func:`load_measurement`; also for an MDF4 file or a file with distance_m but no
+        speed_mps (its speed is a central difference over the whole record): load those whole.
+    """
+    from modelgen.io.csv import iter_measurement_csv
+
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(f"{path}: no such measurement file")
+    if path.suffix.lower() != ".csv":
+        raise DataError(f"{path}: only CSV measurements are read in pieces; load it whole")
+    previous: tuple[float, float, float] | None = None
+    t0 = None
+    for k, table in enumerate(iter_measurement_csv(path, chunk_rows)):
+        if k == 0:
+            t0 = float(table.time[0])
+            if speed_kmh is None and "speed_mps" not in table.columns:
+                raise DataError(f"{path}: distance_m without speed_mps: the speed is a "
+                                "difference over the whole record; load it whole")
+        meas = _measurement(path, table, vehicle, speed_kmh, previous, t0)
+        if k == 0:
+            _check_rate(path, meas.metadata, meas.dt)
+        previous = (float(meas.time[-1]), float(meas.distance[-1]), float(meas.speed[-1]))
+        yield meas
+
+
+def _measurement(path: Path, table: Any, vehicle: str | None, speed_kmh: float | None,
+                 previous: tuple[float, float, float] | None = None,
+                 t0: float | None = None) -> Measurement:
+    """A Measurement from a table; for a piece after the first, ``previous`` (time, distance
+    and speed of the sample before) continues the distance integrated from the speed and
+    ``t0`` (the drive's first time) the distance of a constant speed."""
     columns = dict(table.columns)
     meta: dict[str, Any] = decode_metadata(table.metadata)
     vehicle = vehicle or meta.get("vehicle")
@@ -87,14 +134,14 @@ def load_measurement(path: str | os.PathLike[str], vehicle: str | None = None,
         columns.pop("speed_mps", None)
         columns.pop("distance_m", None)
         speed = np.full(table.time.size, speed_kmh / 3.6)
-        distance = (table.time - table.time[0]) * speed_kmh / 3.6
+        start = table.time[0] if t0 is None else t0
+        distance = (table.time - start) * speed_kmh / 3.6
         meta.update(speed_kmh=float(speed_kmh), speed_source="constant")
     elif "speed_mps" in columns:
         speed = columns.pop("speed_mps")
         distance = columns.pop("distance_m", None)
         if distance is None:
-            steps = np.diff(table.time) * (speed[1:] + speed[:-1]) / 2
-            distance = np.concatenate([[0.0], np.cumsum(steps)])
+            distance = _distance(table.time, speed, previous)
     elif "distance_m" in columns:
         distance = columns.pop("distance_m")
         speed = np.gradient(distance, table.time)
@@ -110,8 +157,20 @@ def load_measurement(path: str | os.PathLike[str], vehicle: str | None = None,
         meas.validate()
     except DataError as exc:
         raise DataError(f"{path}: {exc}") from None
-    _check_rate(path, meta, meas.dt)
     return meas
+
+
+def _distance(time: np.ndarray, speed: np.ndarray,
+              previous: tuple[float, float, float] | None) -> np.ndarray:
+    """The trapezoid integral of the speed from 0 at the drive's start, continued from the
+    previous piece's last sample (the same sums in the same order as over the whole)."""
+    if previous is None:
+        steps = np.diff(time) * (speed[1:] + speed[:-1]) / 2
+        return np.concatenate([[0.0], np.cumsum(steps)])
+    t, d, v = previous
+    tt, vv = np.concatenate([[t], time]), np.concatenate([[v], speed])
+    steps = np.diff(tt) * (vv[1:] + vv[:-1]) / 2
+    return np.cumsum(np.concatenate([[d], steps]))[1:]
 
 
 def _check_rate(path: Path, meta: dict[str, Any], dt: float) -> None:

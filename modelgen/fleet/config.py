@@ -1,0 +1,47 @@
+"""What a batch computes for every drive, and its hash (a changed option redoes the drives)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass
+
+from modelgen import __version__
+
+#: m: the default segment length of the summary.
+DEFAULT_SEGMENT_M = 100.0
+
+
+@dataclass(frozen=True)
+class BatchConfig:
+    """The options of ``modelgen estimate`` plus the summary's segment length.
+
+    Attributes
+    ----------
+    vehicle, params, sensors : str or None
+        As ``estimate``: None takes each file's own.
+    estimator, scheme, gains, road_class, precision : str
+    speed_kmh : float or None
+        A constant speed for recordings without speed_mps/distance_m.
+    segment_m : float
+        Segment length of the summary rows (m).
+    chunk_s : float
+        Seconds per chunk when a drive is streamed.
+    """
+
+    vehicle: str | None = None
+    params: str | None = None
+    sensors: str | None = None
+    estimator: str = "sta"
+    scheme: str = "implicit"
+    gains: str = "auto"
+    road_class: str = "C"
+    precision: str = "f64"
+    speed_kmh: float | None = None
+    segment_m: float = DEFAULT_SEGMENT_M
+    chunk_s: float = 60.0
+
+    def digest(self) -> str:
+        """sha256 of the options and the modelgen version (16 hex digits)."""
+        text = json.dumps({**asdict(self), "modelgen": __version__}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -1,0 +1,212 @@
+"""One drive of a batch: the estimate file and the summary rows, isolated (a failure is a
+row with ``estimate``'s one-line message, never an exception).
+
+A CSV drive run by an observer on channels that give y directly is streamed: a first pass
+reads the speed (the gains are designed at the drive's mean speed, as ``estimate`` does), a
+second runs the observer piece by piece (:meth:`Observer.stream`) and writes the estimate file
+piece by piece (:func:`stream_estimate_csv`); in memory stay one piece and the per-sample
+arrays the summary needs (distance, road, wheel states, residual: 11 floats per sample for the
+full car). The estimate file is byte for byte ``modelgen estimate``'s. Other drives (MDF4,
+baselines, channels that need zero-phase preprocessing) are loaded whole, up to
+:data:`MAX_WHOLE_SAMPLES`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from modelgen.errors import DataError, ModelgenError
+from modelgen.fleet.config import BatchConfig
+from modelgen.fleet.segments import drive_rows, failed_row
+
+#: Samples above which a drive that cannot be streamed is refused (about 2.3 GB of estimate
+#: for the full car at float64).
+MAX_WHOLE_SAMPLES = 4_000_000
+
+
+@dataclass
+class DriveResult:
+    """What a drive gave: its rows, whether it was streamed, and the estimate file."""
+
+    rows: list[dict[str, Any]]
+    status: str
+    message: str
+    streamed: bool
+    estimate: str | None
+
+
+def process_drive(path: Path, digest: str, config: BatchConfig, estimate_path: Path
+                  ) -> DriveResult:
+    """Estimate one drive into ``estimate_path`` and compute its summary rows."""
+    try:
+        return _process(Path(path), digest, config, Path(estimate_path))
+    except ModelgenError as exc:
+        message = str(exc).splitlines()[0]
+        return DriveResult([failed_row(Path(path).name, digest, message)], "failed", message,
+                           False, None)
+
+
+def _process(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResult:
+    from modelgen.estimation.baselines import BASELINES
+
+    streamable = path.suffix.lower() == ".csv" and config.estimator not in BASELINES
+    if streamable:
+        first = _first_piece(path, config)
+        if first is not None:
+            return _streamed(path, digest, config, out, first)
+    return _whole(path, digest, config, out)
+
+
+def _setup(meas: Any, where: str, config: BatchConfig) -> tuple[Any, Any, Any]:
+    """The measurement described, its vehicle and parameters (as ``estimate`` resolves them)."""
+    from modelgen.estimation.inputs import recorded_parameters, recorded_vehicle
+    from modelgen.world.sensors import describe_channels
+
+    model = recorded_vehicle(meas.metadata, where, config.vehicle)
+    meas.vehicle = model.name
+    if config.sensors:
+        meas = describe_channels(meas, model, config.sensors, where)
+    params = recorded_parameters(meas.metadata, model, where, config.params)
+    return meas, model, params
+
+
+def _observer(model: Any, params: Any, config: BatchConfig, dt: float | None = None,
+              speed: float | None = None) -> Any:
+    from modelgen.estimation.observer import Observer
+
+    return Observer(model, config.estimator, config.scheme, config.gains, params,
+                    precision=config.precision, road_class=config.road_class, dt=dt,
+                    speed=speed)
+
+
+def _chunk_rows(meas: Any, config: BatchConfig) -> int:
+    return max(2, int(round(config.chunk_s / meas.dt)))
+
+
+def _first_piece(path: Path, config: BatchConfig) -> Any:
+    """The first piece when the drive can be streamed (direct channels), else None."""
+    from modelgen.estimation.preprocess import reconstruction
+    from modelgen.world.measurement_files import iter_measurement
+
+    where = str(path)
+    try:
+        piece = next(iter_measurement(path, config.vehicle, config.speed_kmh, 1000))
+    except DataError as exc:
+        if "load it whole" in str(exc):
+            return None
+        raise
+    piece, model, params = _setup(piece, where, config)
+    plan = reconstruction(piece, model, params)
+    return piece if plan.direct else None
+
+
+def _streamed(path: Path, digest: str, config: BatchConfig, out: Path, first: Any
+              ) -> DriveResult:
+    from modelgen.estimation.estimate_files import stream_estimate_csv
+    from modelgen.world.measurement_files import iter_measurement
+
+    where = str(path)
+    rows = _chunk_rows(first, config)
+    speed = np.concatenate([p.speed for p in iter_measurement(path, config.vehicle,
+                                                              config.speed_kmh, rows)])
+    _, model, params = _setup(first, where, config)
+    obs = _observer(model, params, config, first.dt, float(np.mean(speed)))
+    del speed
+
+    def pieces() -> Any:
+        for piece in iter_measurement(path, config.vehicle, config.speed_kmh, rows):
+            yield _setup(piece, where, config)[0]
+
+    keep = _Accumulator(model, params)
+    try:
+        for est in stream_estimate_csv(out, obs.stream(pieces()), model.coordinate_units,
+                                       force=True):
+            keep.add(est)
+    except DataError as exc:
+        raise DataError(f"{where}: {exc}") from None
+    return _result(path, digest, config, model, params, keep, True, out)
+
+
+def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResult:
+    from modelgen.estimation.baselines import BASELINES, run_baseline
+    from modelgen.estimation.estimate_files import save_estimate
+    from modelgen.world.measurement_files import load_measurement
+
+    where = str(path)
+    meas = load_measurement(path, config.vehicle, speed_kmh=config.speed_kmh)
+    if len(meas) > MAX_WHOLE_SAMPLES:
+        raise DataError(f"{where}: {len(meas)} samples; a drive that cannot be streamed (MDF4, "
+                        f"a baseline, zero-phase preprocessing) is loaded whole, which needs "
+                        f"about {len(meas) * 600 / 1e9:.1f} GB; the limit is "
+                        f"{MAX_WHOLE_SAMPLES} samples: split the file or use a CSV with direct "
+                        "channels")
+    meas, model, params = _setup(meas, where, config)
+    try:
+        if config.estimator in BASELINES:
+            options = {} if config.estimator == "inertial" else {
+                "params": params, "road_class": config.road_class}
+            est = run_baseline(config.estimator, meas, **options)
+        else:
+            est = _observer(model, params, config).run(meas)
+    except DataError as exc:
+        raise DataError(f"{where}: {exc}") from None
+    save_estimate(out, est, model.coordinate_units, force=True, coordinates=model.coordinates)
+    keep = _Accumulator(model, params)
+    keep.add(est)
+    return _result(path, digest, config, model, params, keep, False, out)
+
+
+class _Accumulator:
+    """The per-sample arrays the summary needs, piece by piece."""
+
+    def __init__(self, model: Any, params: Any) -> None:
+        from modelgen.runtime.core import compiled_model
+
+        self.linear, self.static, self.geometry = compiled_model(model, params)
+        self.rows = list(self.linear.wheel_rows)
+        self.parts: dict[str, list[np.ndarray]] = {k: [] for k in
+                                                   ("time", "distance", "u", "z", "zd", "res")}
+
+    def add(self, est: Any) -> None:
+        p = self.parts
+        p["time"].append(np.asarray(est.time))
+        p["distance"].append(np.asarray(est.distance))
+        p["u"].append(np.asarray(est.u))
+        q_hat, qd_hat = getattr(est, "q_hat", None), getattr(est, "qd_hat", None)
+        if q_hat is not None and qd_hat is not None:
+            p["z"].append(np.asarray(q_hat)[:, self.rows])
+            p["zd"].append(np.asarray(qd_hat)[:, self.rows])
+        diag = getattr(est, "diagnostics", None) or {}
+        if "residual" in diag:
+            p["res"].append(np.max(np.abs(diag["residual"]), axis=1))
+
+    def array(self, key: str) -> np.ndarray | None:
+        return np.concatenate(self.parts[key]) if self.parts[key] else None
+
+    def forces(self, dt: float) -> np.ndarray | None:
+        from modelgen.metrics.loads import tyre_forces
+
+        z, zd, u = self.array("z"), self.array("zd"), self.array("u")
+        if z is None or zd is None or u is None:
+            return None
+        kt, ct = self.linear.tyres()
+        rate = np.gradient(u, dt, axis=0)
+        return tyre_forces(z, zd, u, rate, kt, ct, self.static).force
+
+
+def _result(path: Path, digest: str, config: BatchConfig, model: Any, params: Any,
+            keep: _Accumulator, streamed: bool, out: Path) -> DriveResult:
+    time, distance, u = keep.array("time"), keep.array("distance"), keep.array("u")
+    assert time is not None and distance is not None and u is not None
+    residual = keep.array("res")
+    if residual is None:
+        residual = np.full(len(time), np.nan)
+    dt = float(time[1] - time[0])
+    tracks = dict(zip(model.inputs, keep.geometry.tracks, strict=True))
+    rows = drive_rows(path.name, digest, distance, u, tuple(model.inputs), tracks,
+                      keep.forces(dt), residual, config.segment_m)
+    return DriveResult(rows, "ok", "", streamed, str(out))

@@ -1,0 +1,48 @@
+"""The batch's summary table as Parquet (pyarrow) and CSV, written atomically."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Any
+
+from modelgen.fleet.segments import COLUMNS
+from modelgen.io.atomic import atomic_open, atomic_path
+
+_FLOATS = {"start_m", "end_m", "iri_m_per_km", "gd_n0_m3", "energy_po_m2", "energy_mo_m2",
+           "energy_go_m2", "peak_abs_ltr", "residual_rms"}
+_INTS = {"segment", "samples"}
+
+
+def write_summary(out_dir: Path, rows: list[dict[str, Any]]) -> tuple[Path, Path]:
+    """``summary.parquet`` and ``summary.csv`` in ``out_dir``: one row per drive x input x
+    segment (:data:`~modelgen.fleet.segments.COLUMNS`), failed drives with one row each."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    columns = {c: [_value(c, r.get(c)) for r in rows] for c in COLUMNS}
+    types = {c: pa.float64() if c in _FLOATS else pa.int64() if c in _INTS else pa.string()
+             for c in COLUMNS}
+    table = pa.table({c: pa.array(v, type=types[c]) for c, v in columns.items()})
+    parquet, text = Path(out_dir) / "summary.parquet", Path(out_dir) / "summary.csv"
+    with atomic_path(parquet, force=True) as tmp:
+        pq.write_table(table, tmp)
+    with atomic_open(text, "w", force=True) as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(COLUMNS)
+        for r in rows:
+            writer.writerow(["" if _value(c, r.get(c)) is None else repr(_value(c, r.get(c)))
+                             if c in _FLOATS else _value(c, r.get(c)) for c in COLUMNS])
+    return parquet, text
+
+
+def _value(column: str, value: Any) -> Any:
+    if value is None:
+        return None
+    if column in _FLOATS:
+        v = float(value)
+        return None if math.isnan(v) else v
+    if column in _INTS:
+        return int(value)
+    return str(value)

@@ -1,0 +1,128 @@
+"""``modelgen batch``: per-drive results equal ``modelgen estimate`` + the IRI of its file,
+reruns skip, a broken drive is a row, a Dask cluster gives the same table, and a drive read in
+pieces is the drive read whole, bit for bit."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from modelgen.cli import main
+from modelgen.errors import DataError
+from modelgen.estimation.estimate_files import load_estimate, save_estimate, stream_estimate_csv
+from modelgen.estimation.observer import Observer
+from modelgen.fleet.batch import run_batch
+from modelgen.fleet.config import BatchConfig
+from modelgen.fleet.inputs import expand_inputs
+from modelgen.io.csv import iter_measurement_csv
+from modelgen.metrics.iri import iri_segments
+from modelgen.world.measurement_files import iter_measurement, load_measurement
+
+
+@pytest.fixture(scope="module")
+def drives(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("drives")
+    assert main(["simulate", "--scenario", "lcpc-plates", "--length", "260", "--seed", "2",
+                 "--out", str(folder / "car.csv")]) == 0
+    assert main(["simulate", "--scenario", "quarter-car", "--length", "230", "--out",
+                 str(folder / "qc.csv")]) == 0
+    text = (folder / "qc.csv").read_text().splitlines()
+    text[40] = text[40].replace(",", ",x", 1)  # a cell that is not a number
+    (folder / "broken.csv").write_text("\n".join(text) + "\n")
+    return folder
+
+
+def _rows(out):
+    return pq.read_table(out / "summary.parquet").to_pylist()
+
+
+def test_batch_equals_estimate_and_iri(drives, tmp_path):
+    out = tmp_path / "batch"
+    report = run_batch(expand_inputs([str(drives)]), BatchConfig(), out)
+    assert report.done == 3 and report.streamed == 2
+    assert [name for name, _ in report.failed] == ["broken.csv"]
+    rows = _rows(out)
+    for name in ("car.csv", "qc.csv"):
+        est_file = tmp_path / f"{name}.est.csv"
+        assert main(["estimate", str(drives / name), "--out", str(est_file)]) == 0
+        ours = next((out / "estimates").glob(f"{name[:-4]}-*.csv"))
+        assert ours.read_bytes() == est_file.read_bytes()
+        est, _ = load_estimate(est_file)
+        mine = [r for r in rows if r["drive"] == name]
+        for j, inp in enumerate(est.inputs):
+            iri = iri_segments(est.distance, est.u[:, j], 100.0)
+            got = [r["iri_m_per_km"] for r in mine if r["input"] == inp]
+            assert got == iri.iri_m_per_km.tolist()
+    broken = [r for r in rows if r["drive"] == "broken.csv"]
+    assert len(broken) == 1 and broken[0]["status"] == "failed"
+    assert "line 41" in broken[0]["message"] and "not a number" in broken[0]["message"]
+    car = [r for r in rows if r["drive"] == "car.csv"]
+    assert {r["track"] for r in car} == {"left", "right"}
+    assert all(0 <= r["peak_abs_ltr"] <= 1 for r in car)
+    assert all(r["iso8608_class"] in "ABCDEFGH" for r in car)
+    assert (out / "summary.csv").read_text().count("\n") == len(rows) + 1
+
+
+def test_rerun_skips_and_the_cli_reports_the_failure(drives, tmp_path, capsys):
+    out = tmp_path / "batch"
+    assert main(["batch", str(drives / "*.csv"), "--out", str(out), "--workers", "2",
+                 "--quiet"]) == 1
+    first = _rows(out)
+    report = run_batch(expand_inputs([str(drives)]), BatchConfig(), out)
+    assert report.skipped == 2 and report.done == 1  # the failed drive is tried again
+    assert _rows(out) == first
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert [d["status"] for d in manifest["drives"]] == ["failed", "ok", "ok"]
+    assert "broken.csv: failed" in capsys.readouterr().err
+    changed = run_batch(expand_inputs([str(drives)]), BatchConfig(segment_m=50.0), out)
+    assert changed.skipped == 0  # another configuration redoes every drive
+
+
+def test_dask_cluster_gives_the_same_table(drives, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    local = tmp_path / "local"
+    run_batch(expand_inputs([str(drives)]), BatchConfig(), local)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        remote = tmp_path / "cluster"
+        report = run_batch(expand_inputs([str(drives)]), BatchConfig(), remote,
+                           scheduler=cluster.scheduler_address)
+    assert report.done == 3
+    assert _rows(remote) == _rows(local)
+
+
+def test_pieces_are_the_whole_bit_for_bit(drives, tmp_path):
+    path = drives / "car.csv"
+    whole = load_measurement(path)
+    pieces = list(iter_measurement(path, chunk_rows=997))
+    assert len(pieces) > 3 and len({len(p) for p in pieces}) == 2
+    for key in ("time", "distance", "speed"):
+        assert np.array_equal(np.concatenate([getattr(p, key) for p in pieces]),
+                              getattr(whole, key))
+    design = {"dt": whole.dt, "speed": float(np.mean(whole.speed))}
+    one = Observer("full_car", "smo1", **design).run(whole)
+    save_estimate(tmp_path / "one.csv", one, ("m",) * 5 + ("rad",) * 3)
+    obs = Observer("full_car", "smo1", **design)
+    streamed = list(stream_estimate_csv(tmp_path / "many.csv", obs.stream(pieces),
+                                        ("m",) * 5 + ("rad",) * 3))
+    assert np.array_equal(np.vstack([e.u for e in streamed]), one.u)
+    assert np.array_equal(np.vstack([e.states for e in streamed]), one.states)
+    assert (tmp_path / "many.csv").read_bytes() == (tmp_path / "one.csv").read_bytes()
+
+
+def test_chunked_reader_names_the_bad_line_of_a_later_chunk(drives):
+    with pytest.raises(DataError, match="line 41, column"):
+        for _ in iter_measurement_csv(drives / "broken.csv", 7):
+            pass
+
+
+def test_inputs_expand_and_refuse(drives, tmp_path):
+    assert [p.name for p in expand_inputs([str(drives)])] == ["broken.csv", "car.csv", "qc.csv"]
+    assert len(expand_inputs([str(drives / "c*.csv"), str(drives / "car.csv")])) == 1
+    with pytest.raises(DataError, match="no such file"):
+        expand_inputs([str(tmp_path / "none.csv")])
+    with pytest.raises(DataError, match="matches no measurement"):
+        expand_inputs([str(tmp_path / "*.mf4")])
