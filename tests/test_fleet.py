@@ -26,7 +26,7 @@ from modelgen.world.measurement_files import iter_measurement, load_measurement
 def drives(tmp_path_factory):
     folder = tmp_path_factory.mktemp("drives")
     assert main(["simulate", "--scenario", "lcpc-plates", "--length", "260", "--seed", "2",
-                 "--out", str(folder / "car.csv")]) == 0
+                 "--gps", "45.0,5.0,90", "--out", str(folder / "car.csv")]) == 0
     assert main(["simulate", "--scenario", "quarter-car", "--length", "230", "--out",
                  str(folder / "qc.csv")]) == 0
     text = (folder / "qc.csv").read_text().splitlines()
@@ -126,3 +126,52 @@ def test_inputs_expand_and_refuse(drives, tmp_path):
         expand_inputs([str(tmp_path / "none.csv")])
     with pytest.raises(DataError, match="matches no measurement"):
         expand_inputs([str(tmp_path / "*.mf4")])
+
+
+def test_streamed_load_transfer_equals_the_whole(drives):
+    """|LTR| per sample formed piece by piece (the road rate one sample late) equals the load
+    transfer of the whole estimate's tyre forces (modelgen.analysis.load_transfer)."""
+    from modelgen.analysis.load_transfer import estimated_tyre_forces
+    from modelgen.fleet.drive import _LoadTransfer
+    from modelgen.metrics.loads import axle_pairs, load_transfer_ratio
+    from modelgen.runtime.core import compiled_model
+
+    path = drives / "car.csv"
+    whole = load_measurement(path)
+    design = {"dt": whole.dt, "speed": float(np.mean(whole.speed))}
+    obs = Observer("full_car", "sta", **design)
+    forces = estimated_tyre_forces(obs.run(whole), whole)
+    pairs = axle_pairs(obs.model.inputs)
+    linear, static, _ = compiled_model(obs.model, obs.params)
+    streamed = _LoadTransfer(linear, static, pairs)
+    for piece in Observer("full_car", "sta", **design).stream(iter_measurement(path,
+                                                                               chunk_rows=613)):
+        streamed.add(piece)
+    got = streamed.result()
+    for _, left, right in pairs:
+        assert np.array_equal(got[left], np.abs(load_transfer_ratio(forces[:, left],
+                                                                    forces[:, right])))
+
+
+def test_segments_on_the_map(drives, tmp_path):
+    """A drive with lat_deg/lon_deg channels: each row carries its segment's end points, 100 m
+    apart on the ground (haversine), and the GeoJSON has one line per segment with the IRI per
+    wheel track; a drive without GPS is left off the map."""
+    out, geo = tmp_path / "batch", tmp_path / "map.geojson"
+    run_batch(expand_inputs([str(drives)]), BatchConfig(), out, geojson=geo)
+    rows = [r for r in _rows(out) if r["drive"] == "car.csv" and r["input"] == "front_left"]
+    assert rows[0]["start_lat_deg"] == pytest.approx(45.0) and rows[0]["start_lon_deg"] == 5.0
+    lat1, lon1, lat2, lon2 = np.radians([rows[0]["start_lat_deg"], rows[0]["start_lon_deg"],
+                                         rows[0]["end_lat_deg"], rows[0]["end_lon_deg"]])
+    h = np.sin((lat2 - lat1) / 2) ** 2 + \
+        np.cos(lat1) * np.cos(lat2) * np.sin((lon2 - lon1) / 2) ** 2
+    assert 2 * 6_371_008.8 * np.arcsin(np.sqrt(h)) == pytest.approx(100.0, rel=1e-6)
+    features = json.loads(geo.read_text())["features"]
+    assert len(features) == len(rows) and {f["properties"]["drive"] for f in features} == \
+        {"car.csv"}
+    first = features[0]
+    assert first["geometry"]["type"] == "LineString"
+    assert len(first["geometry"]["coordinates"]) == 21  # every 5 m over 100 m
+    left = [r["iri_m_per_km"] for r in _rows(out) if r["drive"] == "car.csv"
+            and r["segment"] == 0 and r["track"] == "left"]
+    assert first["properties"]["iri_left_m_per_km"] == pytest.approx(sum(left) / len(left))

@@ -48,6 +48,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="local processes (default: the cores)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="a running dask.distributed scheduler (tcp://host:8786) to run on")
+    p.add_argument("--geojson", type=Path, metavar="FILE",
+                   help="also write a GeoJSON map: one line per segment of the drives with "
+                   "lat_deg/lon_deg channels, its IRI per wheel track as properties")
     p.add_argument("--force", action="store_true", help="redo drives already done")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -81,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
             bar.update(done - bar.n)
 
     report = run_batch(inputs, config, args.out, workers=workers, scheduler=args.scheduler,
-                       force=args.force, progress=progress)
+                       force=args.force, progress=progress, geojson=args.geojson)
     if bar is not None:
         bar.close()
     log.info("batch %s: %d drives run (%d streamed), %d skipped as done, %d failed; %d summary "

@@ -37,6 +37,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=1, help="seed of road and noise")
     p.add_argument("--noise", type=float, default=1.0,
                    help="scale factor on the default noise sigmas (0: noise-free)")
+    p.add_argument("--gps", metavar="LAT,LON[,HEADING]",
+                   help="attach a synthetic GPS track (lat_deg, lon_deg channels) starting at "
+                   "LAT,LON degrees along HEADING degrees from north (the road is straight)")
     p.add_argument("--out", type=Path, required=True, help="measurement file (.csv or .mf4)")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.set_defaults(func=run)
@@ -71,6 +74,12 @@ def run(args: argparse.Namespace) -> int:
     log.info("simulating %s: %s, %.1f km/h, %.0f m at %.0f Hz", sc.name, sc.vehicle,
              sc.speed_kmh, sc.length_m, sc.rate_hz)
     meas = simulate_drive(sc, road=road)
+    if args.gps:
+        from modelgen.world.gps import parse_start, track
+
+        start = parse_start(args.gps)
+        meas.channels.update(track(meas.distance, start))
+        meas.metadata["gps_start"] = ",".join(f"{v:g}" for v in start)
     if road is not None:
         meas.metadata["road_file"] = str(args.road)
     save_measurement(args.out, meas, force=args.force)

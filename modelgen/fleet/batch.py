@@ -29,7 +29,7 @@ from typing import Any
 from modelgen.fleet.config import BatchConfig
 from modelgen.fleet.drive import DriveResult, process_drive
 from modelgen.fleet.inputs import content_hash
-from modelgen.fleet.summary import write_summary
+from modelgen.fleet.summary import write_geojson, write_summary
 from modelgen.io.atomic import atomic_open
 
 MANIFEST = "manifest.json"
@@ -53,15 +53,16 @@ def _task(path: str, digest: str, config: dict[str, Any], estimate: str,
     res = process_drive(Path(path), digest, BatchConfig(**config), Path(estimate))
     record = {"file": path, "input_hash": digest, "status": res.status,
               "message": res.message, "streamed": res.streamed, "estimate": res.estimate,
-              "rows": res.rows}
+              "rows": res.rows, "paths": res.paths}
     with atomic_open(result, "w", force=True) as fh:
         json.dump(record, fh, allow_nan=True)
-    return {k: v for k, v in record.items() if k != "rows"}
+    return {k: v for k, v in record.items() if k not in ("rows", "paths")}
 
 
 def run_batch(inputs: list[Path], config: BatchConfig, out_dir: Path, *, workers: int = 1,
               scheduler: str | None = None, force: bool = False,
-              progress: Callable[[int, int], None] | None = None) -> BatchReport:
+              progress: Callable[[int, int], None] | None = None,
+              geojson: Path | None = None) -> BatchReport:
     """Process ``inputs`` into ``out_dir`` (module doc); returns the report.
 
     Parameters
@@ -72,6 +73,8 @@ def run_batch(inputs: list[Path], config: BatchConfig, out_dir: Path, *, workers
         Address of a ``dask.distributed`` scheduler (``tcp://host:8786``); overrides workers.
     progress : callable, optional
         Called with (drives finished, drives to run).
+    geojson : Path, optional
+        Also write the segments of the drives with GPS channels as a GeoJSON map.
     """
     out_dir = Path(out_dir)
     (out_dir / "drives").mkdir(parents=True, exist_ok=True)
@@ -93,9 +96,10 @@ def run_batch(inputs: list[Path], config: BatchConfig, out_dir: Path, *, workers
         report.streamed += bool(record["streamed"])
         if record["status"] != "ok":
             report.failed.append((Path(record["file"]).name, record["message"]))
-    rows, drives = [], []
+    rows, drives, records = [], [], []
     for path, digest, result in entries:
         record = json.loads(result.read_text())
+        records.append(record)
         rows += record["rows"]
         drives.append({"file": str(path), "input_hash": digest, "status": record["status"],
                        "message": record["message"], "estimate": record["estimate"],
@@ -103,6 +107,8 @@ def run_batch(inputs: list[Path], config: BatchConfig, out_dir: Path, *, workers
     report.failed = [(Path(d["file"]).name, d["message"]) for d in drives
                      if d["status"] != "ok"]
     write_summary(out_dir, rows)
+    if geojson is not None:
+        write_geojson(Path(geojson), records)
     report.rows = len(rows)
     manifest = {"config": asdict(config), "config_digest": cfg, "drives": drives}
     with atomic_open(out_dir / MANIFEST, "w", force=True) as fh:

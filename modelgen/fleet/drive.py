@@ -21,7 +21,7 @@ import numpy as np
 
 from modelgen.errors import DataError, ModelgenError
 from modelgen.fleet.config import BatchConfig
-from modelgen.fleet.segments import drive_rows, failed_row
+from modelgen.fleet.segments import drive_rows, failed_row, segment_paths
 
 #: Samples above which a drive that cannot be streamed is refused (about 2.3 GB of estimate
 #: for the full car at float64).
@@ -37,6 +37,7 @@ class DriveResult:
     message: str
     streamed: bool
     estimate: str | None
+    paths: list[dict[str, Any]] | None = None
 
 
 def process_drive(path: Path, digest: str, config: BatchConfig, estimate_path: Path
@@ -117,11 +118,13 @@ def _streamed(path: Path, digest: str, config: BatchConfig, out: Path, first: An
     obs = _observer(model, params, config, first.dt, float(np.mean(speed)))
     del speed
 
+    keep = _Accumulator(model, params)
+
     def pieces() -> Any:
         for piece in iter_measurement(path, config.vehicle, config.speed_kmh, rows):
+            keep.add_position(piece)
             yield _setup(piece, where, config)[0]
 
-    keep = _Accumulator(model, params)
     try:
         for est in stream_estimate_csv(out, obs.stream(pieces()), model.coordinate_units,
                                        force=True):
@@ -156,57 +159,129 @@ def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResu
         raise DataError(f"{where}: {exc}") from None
     save_estimate(out, est, model.coordinate_units, force=True, coordinates=model.coordinates)
     keep = _Accumulator(model, params)
+    keep.add_position(meas)
     keep.add(est)
     return _result(path, digest, config, model, params, keep, False, out)
 
 
 class _Accumulator:
-    """The per-sample arrays the summary needs, piece by piece."""
+    """The per-sample arrays the summary needs, piece by piece: distance, road, residual and
+    |LTR| per axle (:class:`_LoadTransfer`)."""
 
     def __init__(self, model: Any, params: Any) -> None:
+        from modelgen.metrics.loads import axle_pairs
         from modelgen.runtime.core import compiled_model
 
-        self.linear, self.static, self.geometry = compiled_model(model, params)
-        self.rows = list(self.linear.wheel_rows)
-        self.parts: dict[str, list[np.ndarray]] = {k: [] for k in
-                                                   ("time", "distance", "u", "z", "zd", "res")}
+        linear, static, self.geometry = compiled_model(model, params)
+        self.parts: dict[str, list[np.ndarray]] = {"distance": [], "u": [], "res": [],
+                                                   "lat": [], "lon": []}
+        self.ltr = _LoadTransfer(linear, static, axle_pairs(model.inputs))
+
+    def add_position(self, meas: Any) -> None:
+        """The GPS channels of a measurement (piece), when it has both."""
+        from modelgen.world.gps import LATITUDE, LONGITUDE
+
+        if LATITUDE in meas.channels and LONGITUDE in meas.channels:
+            self.parts["lat"].append(np.asarray(meas.channels[LATITUDE], dtype=float))
+            self.parts["lon"].append(np.asarray(meas.channels[LONGITUDE], dtype=float))
+
+    def position(self) -> tuple[np.ndarray, np.ndarray] | None:
+        lat, lon = self.array("lat"), self.array("lon")
+        n = sum(len(d) for d in self.parts["distance"])
+        if lat is None or lon is None or len(lat) != n:
+            return None
+        return lat, lon
 
     def add(self, est: Any) -> None:
-        p = self.parts
-        p["time"].append(np.asarray(est.time))
-        p["distance"].append(np.asarray(est.distance))
-        p["u"].append(np.asarray(est.u))
-        q_hat, qd_hat = getattr(est, "q_hat", None), getattr(est, "qd_hat", None)
-        if q_hat is not None and qd_hat is not None:
-            p["z"].append(np.asarray(q_hat)[:, self.rows])
-            p["zd"].append(np.asarray(qd_hat)[:, self.rows])
+        self.parts["distance"].append(np.asarray(est.distance))
+        self.parts["u"].append(np.asarray(est.u))
         diag = getattr(est, "diagnostics", None) or {}
         if "residual" in diag:
-            p["res"].append(np.max(np.abs(diag["residual"]), axis=1))
+            self.parts["res"].append(np.max(np.abs(diag["residual"]), axis=1))
+        self.ltr.add(est)
 
     def array(self, key: str) -> np.ndarray | None:
         return np.concatenate(self.parts[key]) if self.parts[key] else None
 
-    def forces(self, dt: float) -> np.ndarray | None:
-        from modelgen.metrics.loads import tyre_forces
 
-        z, zd, u = self.array("z"), self.array("zd"), self.array("u")
-        if z is None or zd is None or u is None:
-            return None
+class _LoadTransfer:
+    """|LTR| of each left/right axle per sample, as pieces arrive. The road rate is numpy's
+    gradient of the whole drive (forward at the first sample, central inside, backward at the
+    last), so each sample waits for the next: the values equal those computed at once."""
+
+    def __init__(self, linear: Any, static: np.ndarray, pairs: list[tuple[str, int, int]]):
+        self.linear, self.static, self.pairs = linear, static, pairs
+        self.rows = list(linear.wheel_rows)
+        self.dt: float | None = None
+        self.prev: np.ndarray | None = None  # the finished sample before ``held``
+        self.held: np.ndarray | None = None  # (u, z, zd) of the last sample, rate unknown
+        self.parts: list[np.ndarray] = []
+        self.usable = bool(pairs)
+
+    def add(self, est: Any) -> None:
+        q_hat, qd_hat = getattr(est, "q_hat", None), getattr(est, "qd_hat", None)
+        if not self.usable or q_hat is None or qd_hat is None:
+            self.usable = False
+            return
+        if self.dt is None:
+            self.dt = float(est.time[1] - est.time[0])
+        new = np.hstack([np.asarray(est.u), np.asarray(q_hat)[:, self.rows],
+                         np.asarray(qd_hat)[:, self.rows]])
+        rows = [r for r in (self.prev, self.held) if r is not None]
+        a = np.vstack([*rows, new]) if rows else new
+        n = self.n_u
+        u = a[:, :n]
+        rate = (u[2:] - u[:-2]) / (2.0 * self.dt)  # central, for a[1:-1]
+        if self.prev is None:  # the drive's first sample: forward
+            rate = np.vstack([(u[1] - u[0]) / self.dt, rate])
+            done = a[:-1]
+        else:
+            done = a[1:-1]
+        self._emit(done, rate)
+        self.prev, self.held = a[-2], a[-1]
+
+    @property
+    def n_u(self) -> int:
+        return len(self.rows)
+
+    def _emit(self, a: np.ndarray, rate: np.ndarray) -> None:
+        from modelgen.metrics.loads import load_transfer_ratio, tyre_forces
+
+        if not len(a):
+            return
+        n = self.n_u
         kt, ct = self.linear.tyres()
-        rate = np.gradient(u, dt, axis=0)
-        return tyre_forces(z, zd, u, rate, kt, ct, self.static).force
+        force = tyre_forces(a[:, n:2 * n], a[:, 2 * n:], a[:, :n], rate, kt, ct,
+                            self.static).force
+        self.parts.append(np.column_stack([
+            np.abs(load_transfer_ratio(force[:, left], force[:, right]))
+            for _, left, right in self.pairs]))
+
+    def result(self) -> dict[int, np.ndarray]:
+        """|LTR| per sample of each paired input's axle (the last sample finished here)."""
+        if not self.usable or self.held is None or self.prev is None or self.dt is None:
+            return {}
+        n = self.n_u
+        last = ((self.held[:n] - self.prev[:n]) / self.dt)[None, :]  # backward
+        self._emit(self.held[None, :], last)
+        self.held = None
+        ltr = np.concatenate(self.parts)
+        out: dict[int, np.ndarray] = {}
+        for a, (_, left, right) in enumerate(self.pairs):
+            out[left] = out[right] = ltr[:, a]
+        return out
 
 
 def _result(path: Path, digest: str, config: BatchConfig, model: Any, params: Any,
             keep: _Accumulator, streamed: bool, out: Path) -> DriveResult:
-    time, distance, u = keep.array("time"), keep.array("distance"), keep.array("u")
-    assert time is not None and distance is not None and u is not None
+    distance, u = keep.array("distance"), keep.array("u")
+    assert distance is not None and u is not None
     residual = keep.array("res")
     if residual is None:
-        residual = np.full(len(time), np.nan)
-    dt = float(time[1] - time[0])
+        residual = np.full(len(distance), np.nan)
     tracks = dict(zip(model.inputs, keep.geometry.tracks, strict=True))
+    position = keep.position()
     rows = drive_rows(path.name, digest, distance, u, tuple(model.inputs), tracks,
-                      keep.forces(dt), residual, config.segment_m)
-    return DriveResult(rows, "ok", "", streamed, str(out))
+                      keep.ltr.result(), residual, config.segment_m, position)
+    paths = segment_paths(distance, position, rows) if position is not None else None
+    return DriveResult(rows, "ok", "", streamed, str(out), paths)

@@ -10,19 +10,22 @@ import numpy as np
 
 from modelgen.errors import DataError
 from modelgen.metrics.iri import iri_segments
-from modelgen.metrics.loads import axle_pairs, load_transfer_ratio
 from modelgen.metrics.spectrum import displacement_psd, fit_iso8608, waveband_energies
 
 #: The summary's columns, in order (units in the names).
 COLUMNS = ("drive", "input_hash", "status", "message", "input", "track", "segment",
            "start_m", "end_m", "iri_m_per_km", "iso8608_class", "gd_n0_m3",
            "energy_po_m2", "energy_mo_m2", "energy_go_m2", "peak_abs_ltr", "residual_rms",
-           "samples")
+           "samples", "start_lat_deg", "start_lon_deg", "end_lat_deg", "end_lon_deg")
+#: m: spacing of the points of a segment's map line.
+PATH_STEP_M = 5.0
 
 
 def drive_rows(drive: str, digest: str, distance: np.ndarray, road: np.ndarray,
-               inputs: tuple[str, ...], tracks: dict[str, str], forces: np.ndarray | None,
-               residual: np.ndarray, segment_m: float) -> list[dict[str, Any]]:
+               inputs: tuple[str, ...], tracks: dict[str, str], ltr: dict[int, np.ndarray],
+               residual: np.ndarray, segment_m: float,
+               position: tuple[np.ndarray, np.ndarray] | None = None
+               ) -> list[dict[str, Any]]:
     """One row per input and segment.
 
     Parameters
@@ -33,12 +36,14 @@ def drive_rows(drive: str, digest: str, distance: np.ndarray, road: np.ndarray,
         The estimated road under each tyre (m).
     tracks : dict
         Input -> "left", "right" or "centre".
-    forces : ndarray (N, n_u) or None
-        Vertical tyre forces (N), for the load transfer ratio of each left/right pair.
+    ltr : dict of int to ndarray (N,)
+        |load transfer ratio| per sample of each input's axle (inputs in left/right pairs).
     residual : ndarray (N,)
         max |y - q_hat| per sample (m or rad).
     segment_m : float
         Segment length (m).
+    position : (lat, lon) of ndarray (N,), optional
+        The drive's GPS track (degrees): each row then carries its segment's end points.
 
     The IRI is :func:`~modelgen.metrics.iri.iri_segments` of (distance, road) as ``modelgen
     iri`` computes it from the estimate file; the spectrum figures are of the profile
@@ -49,11 +54,6 @@ def drive_rows(drive: str, digest: str, distance: np.ndarray, road: np.ndarray,
         warnings.simplefilter("ignore")
         iri = [iri_segments(distance, road[:, j], segment_m) for j in range(road.shape[1])]
     grid = np.linspace(distance[0], distance[-1], distance.size)
-    ltr = {}
-    if forces is not None:
-        for _, left, right in axle_pairs(inputs):
-            value = np.abs(load_transfer_ratio(forces[:, left], forces[:, right]))
-            ltr[left] = ltr[right] = value
     for j, name in enumerate(inputs):
         profile = np.interp(grid, distance, road[:, j])
         result = iri[j]
@@ -70,8 +70,30 @@ def drive_rows(drive: str, digest: str, distance: np.ndarray, road: np.ndarray,
                 else float("nan")
             row["residual_rms"] = float(np.sqrt(np.mean(residual[inside] ** 2))) \
                 if inside.any() else float("nan")
+            if position is not None:
+                for end, at in (("start", a), ("end", b)):
+                    row[f"{end}_lat_deg"] = float(np.interp(at, distance, position[0]))
+                    row[f"{end}_lon_deg"] = float(np.interp(at, distance, position[1]))
             rows.append(row)
     return rows
+
+
+def segment_paths(distance: np.ndarray, position: tuple[np.ndarray, np.ndarray],
+                  rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The map line (lon, lat points every :data:`PATH_STEP_M` m) of each segment of the
+    rows, once per segment."""
+    out, seen = [], set()
+    for r in rows:
+        if r["segment"] in seen:
+            continue
+        seen.add(r["segment"])
+        a, b = r["start_m"], r["end_m"]
+        at = np.append(np.arange(a, b, PATH_STEP_M), b)
+        lat, lon = np.interp(at, distance, position[0]), np.interp(at, distance, position[1])
+        out.append({"segment": r["segment"], "start_m": a, "end_m": b,
+                    "coordinates": [[float(x), float(y)] for x, y in zip(lon, lat,
+                                                                          strict=True)]})
+    return out
 
 
 def _spectrum(x: np.ndarray, z: np.ndarray) -> dict[str, Any]:

@@ -11,7 +11,8 @@ from modelgen.fleet.segments import COLUMNS
 from modelgen.io.atomic import atomic_open, atomic_path
 
 _FLOATS = {"start_m", "end_m", "iri_m_per_km", "gd_n0_m3", "energy_po_m2", "energy_mo_m2",
-           "energy_go_m2", "peak_abs_ltr", "residual_rms"}
+           "energy_go_m2", "peak_abs_ltr", "residual_rms", "start_lat_deg", "start_lon_deg",
+           "end_lat_deg", "end_lon_deg"}
 _INTS = {"segment", "samples"}
 
 
@@ -35,6 +36,32 @@ def write_summary(out_dir: Path, rows: list[dict[str, Any]]) -> tuple[Path, Path
             writer.writerow(["" if _value(c, r.get(c)) is None else repr(_value(c, r.get(c)))
                              if c in _FLOATS else _value(c, r.get(c)) for c in COLUMNS])
     return parquet, text
+
+
+def write_geojson(path: Path, drives: list[dict[str, Any]]) -> Path:
+    """A GeoJSON FeatureCollection: one LineString per drive segment (lon, lat), with the
+    segment's IRI per wheel track (the mean over the tyres in that track, m/km), its ISO 8608
+    classes and its distance range as properties; drives without GPS channels are left out."""
+    import json
+
+    features = []
+    for d in drives:
+        rows = [r for r in d["rows"] if r.get("status") == "ok"]
+        for seg in d.get("paths") or []:
+            mine = [r for r in rows if r["segment"] == seg["segment"]]
+            props: dict[str, Any] = {"drive": Path(d["file"]).name, "segment": seg["segment"],
+                                     "start_m": seg["start_m"], "end_m": seg["end_m"]}
+            for track in sorted({r["track"] for r in mine}):
+                values = [r["iri_m_per_km"] for r in mine if r["track"] == track]
+                props[f"iri_{track}_m_per_km"] = float(sum(values) / len(values))
+                props[f"iso8608_{track}"] = ",".join(sorted({r["iso8608_class"] for r in mine
+                                                             if r["track"] == track}))
+            features.append({"type": "Feature", "properties": props,
+                             "geometry": {"type": "LineString",
+                                          "coordinates": seg["coordinates"]}})
+    with atomic_open(path, "w", force=True) as fh:
+        json.dump({"type": "FeatureCollection", "features": features}, fh)
+    return Path(path)
 
 
 def _value(column: str, value: Any) -> Any:

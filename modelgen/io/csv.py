@@ -44,6 +44,7 @@ UNIT_SUFFIXES: dict[str, str] = {
     "m": "m", "mps": "m/s", "mps2": "m/s^2", "mps3": "m/s^3", "mpm": "m/m (slope)",
     "rad": "rad", "radps": "rad/s", "radps2": "rad/s^2", "s": "s", "hz": "Hz",
     "N": "N", "Nm": "N m", "Npm": "N/m", "Nspm": "N s/m", "kg": "kg",
+    "deg": "degree (WGS84 latitude or longitude)",
 }
 TIME_COLUMN = "time_s"
 FORMAT_TAG = "modelgen.measurement/1"
