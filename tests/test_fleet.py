@@ -175,3 +175,20 @@ def test_segments_on_the_map(drives, tmp_path):
     left = [r["iri_m_per_km"] for r in _rows(out) if r["drive"] == "car.csv"
             and r["segment"] == 0 and r["track"] == "left"]
     assert first["properties"]["iri_left_m_per_km"] == pytest.approx(sum(left) / len(left))
+
+
+def test_long_profiles_take_the_iri_window_by_window(monkeypatch):
+    """Past WHOLE_IRI_SAMPLES the IRI goes in windows with a 300 m run-in: the same segments
+    and the same values as one call to 1e-9 m/km (an accumulated-slope road, 0.02 m spacing,
+    a window boundary every 200 m)."""
+    from modelgen.fleet import segments
+
+    rng = np.random.default_rng(4)
+    x = np.arange(0.0, 1500.0, 0.02)
+    z = np.cumsum(rng.normal(0.0, 1e-4, x.size))
+    whole = iri_segments(x, z, 50.0)
+    monkeypatch.setattr(segments, "WHOLE_IRI_SAMPLES", 1000)
+    monkeypatch.setattr(segments, "WINDOW_SEGMENTS", 4)
+    starts, ends, values = segments.profile_iri(x, z, 50.0)
+    assert np.array_equal(starts, whole.start_m) and np.array_equal(ends, whole.end_m)
+    assert np.max(np.abs(values - whole.iri_m_per_km)) < 1e-9

@@ -42,8 +42,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="constant speed in km/h for recordings without speed_mps/distance_m")
     p.add_argument("--segment", type=float, default=100.0, metavar="M",
                    help="segment length of the summary in m (default 100)")
-    p.add_argument("--chunk", type=float, default=60.0, metavar="S",
-                   help="seconds per piece when a drive is streamed, in s (default 60)")
+    p.add_argument("--chunk", type=float, default=10.0, metavar="S",
+                   help="seconds per piece when a drive is streamed, in s (default 10)")
     p.add_argument("--workers", type=int, metavar="N",
                    help="local processes (default: the cores)")
     p.add_argument("--scheduler", metavar="ADDRESS",

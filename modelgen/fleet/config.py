@@ -26,7 +26,8 @@ class BatchConfig:
     segment_m : float
         Segment length of the summary rows (m).
     chunk_s : float
-        Seconds per chunk when a drive is streamed.
+        Seconds per piece when a drive is streamed (not in the digest: the results do not
+        depend on it).
     """
 
     vehicle: str | None = None
@@ -39,9 +40,10 @@ class BatchConfig:
     precision: str = "f64"
     speed_kmh: float | None = None
     segment_m: float = DEFAULT_SEGMENT_M
-    chunk_s: float = 60.0
+    chunk_s: float = 10.0
 
     def digest(self) -> str:
         """sha256 of the options and the modelgen version (16 hex digits)."""
-        text = json.dumps({**asdict(self), "modelgen": __version__}, sort_keys=True)
+        options = {k: v for k, v in asdict(self).items() if k != "chunk_s"}  # same bits
+        text = json.dumps({**options, "modelgen": __version__}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -176,6 +176,7 @@ class _Accumulator:
         self.parts: dict[str, list[np.ndarray]] = {"distance": [], "u": [], "res": [],
                                                    "lat": [], "lon": []}
         self.ltr = _LoadTransfer(linear, static, axle_pairs(model.inputs))
+        self.ltr.dtype = np.float32
 
     def add_position(self, meas: Any) -> None:
         """The GPS channels of a measurement (piece), when it has both."""
@@ -193,11 +194,14 @@ class _Accumulator:
         return lat, lon
 
     def add(self, est: Any) -> None:
-        self.parts["distance"].append(np.asarray(est.distance))
-        self.parts["u"].append(np.asarray(est.u))
+        # copies: est.u is a column view of the piece's whole output array, which a view
+        # would keep alive (80 floats per sample instead of 4)
+        self.parts["distance"].append(np.array(est.distance, dtype=np.float64))
+        self.parts["u"].append(np.array(est.u, dtype=np.float64))
         diag = getattr(est, "diagnostics", None) or {}
-        if "residual" in diag:
-            self.parts["res"].append(np.max(np.abs(diag["residual"]), axis=1))
+        if "residual" in diag:  # a diagnostic: float32 keeps the memory of long drives down
+            self.parts["res"].append(np.max(np.abs(diag["residual"]), axis=1)
+                                     .astype(np.float32))
         self.ltr.add(est)
 
     def array(self, key: str) -> np.ndarray | None:
@@ -217,6 +221,8 @@ class _LoadTransfer:
         self.held: np.ndarray | None = None  # (u, z, zd) of the last sample, rate unknown
         self.parts: list[np.ndarray] = []
         self.usable = bool(pairs)
+        #: storage of the per-sample |LTR| (the batch keeps float32: 4 bytes per sample)
+        self.dtype: type = np.float64
 
     def add(self, est: Any) -> None:
         q_hat, qd_hat = getattr(est, "q_hat", None), getattr(est, "qd_hat", None)
@@ -255,7 +261,7 @@ class _LoadTransfer:
                             self.static).force
         self.parts.append(np.column_stack([
             np.abs(load_transfer_ratio(force[:, left], force[:, right]))
-            for _, left, right in self.pairs]))
+            for _, left, right in self.pairs]).astype(self.dtype))
 
     def result(self) -> dict[int, np.ndarray]:
         """|LTR| per sample of each paired input's axle (the last sample finished here)."""

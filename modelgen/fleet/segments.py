@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from modelgen.errors import DataError
-from modelgen.metrics.iri import iri_segments
+from modelgen.metrics.iri import iri_segments, segment_bounds
 from modelgen.metrics.spectrum import displacement_psd, fit_iso8608, waveband_energies
 
 #: The summary's columns, in order (units in the names).
@@ -19,6 +19,14 @@ COLUMNS = ("drive", "input_hash", "status", "message", "input", "track", "segmen
            "samples", "start_lat_deg", "start_lon_deg", "end_lat_deg", "end_lon_deg")
 #: m: spacing of the points of a segment's map line.
 PATH_STEP_M = 5.0
+#: Samples up to which a profile's IRI is computed in one call (exactly ``modelgen iri``'s);
+#: longer profiles go window by window (the exact IRI's working memory is about 1 kB per
+#: sample): :data:`WINDOW_SEGMENTS` segments at a time, each after a run-in of
+#: :data:`RUN_IN_M`, over which the golden car forgets its state (its slowest mode decays as
+#: exp(-2.59 t): e^-35 over 300 m at 80 km/h), so the windows agree with one call to ~1e-12.
+WHOLE_IRI_SAMPLES = 400_000
+WINDOW_SEGMENTS = 10
+RUN_IN_M = 300.0
 
 
 def drive_rows(drive: str, digest: str, distance: np.ndarray, road: np.ndarray,
@@ -50,32 +58,53 @@ def drive_rows(drive: str, digest: str, distance: np.ndarray, road: np.ndarray,
     resampled on a uniform grid (the estimate's ``.erd`` profile).
     """
     rows: list[dict[str, Any]] = []
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        iri = [iri_segments(distance, road[:, j], segment_m) for j in range(road.shape[1])]
-    grid = np.linspace(distance[0], distance[-1], distance.size)
+    step = (distance[-1] - distance[0]) / max(distance.size - 1, 1)  # the .erd grid's
     for j, name in enumerate(inputs):
-        profile = np.interp(grid, distance, road[:, j])
-        result = iri[j]
-        for k, (a, b, value) in enumerate(zip(result.start_m, result.end_m,
-                                              result.iri_m_per_km, strict=True)):
-            inside = (distance >= a) & (distance < b)
-            on_grid = (grid >= a) & (grid < b)
+        starts, ends, values = profile_iri(distance, road[:, j], segment_m)
+        for k, (a, b, value) in enumerate(zip(starts, ends, values, strict=True)):
+            lo, hi = np.searchsorted(distance, [a, b])
+            inside = slice(int(lo), int(hi))
+            k0 = int(np.ceil((a - distance[0]) / step)) if step > 0 else 0
+            k1 = int(np.ceil((b - distance[0]) / step)) if step > 0 else 0
+            grid = distance[0] + step * np.arange(k0, k1)
             row = {"drive": drive, "input_hash": digest, "status": "ok", "message": "",
                    "input": name, "track": tracks.get(name, ""), "segment": k,
                    "start_m": float(a), "end_m": float(b), "iri_m_per_km": float(value),
-                   "samples": int(inside.sum())}
-            row.update(_spectrum(grid[on_grid], profile[on_grid]))
-            row["peak_abs_ltr"] = float(np.max(ltr[j][inside])) if j in ltr and inside.any() \
+                   "samples": int(hi - lo)}
+            row.update(_spectrum(grid, np.interp(grid, distance, road[:, j])))
+            some = hi > lo
+            row["peak_abs_ltr"] = float(np.max(ltr[j][inside])) if j in ltr and some \
                 else float("nan")
-            row["residual_rms"] = float(np.sqrt(np.mean(residual[inside] ** 2))) \
-                if inside.any() else float("nan")
+            row["residual_rms"] = float(np.sqrt(np.mean(
+                np.asarray(residual[inside], dtype=float) ** 2))) if some else float("nan")
             if position is not None:
                 for end, at in (("start", a), ("end", b)):
                     row[f"{end}_lat_deg"] = float(np.interp(at, distance, position[0]))
                     row[f"{end}_lon_deg"] = float(np.interp(at, distance, position[1]))
             rows.append(row)
     return rows
+
+
+def profile_iri(distance: np.ndarray, z: np.ndarray, segment_m: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Segment starts, ends (m) and IRI (m/km) of a profile: one call of
+    :func:`~modelgen.metrics.iri.iri_segments` up to :data:`WHOLE_IRI_SAMPLES` samples, else
+    window by window (module constants) with the same segment bounds."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if distance.size <= WHOLE_IRI_SAMPLES:
+            r = iri_segments(distance, z, segment_m)
+            return r.start_m, r.end_m, r.iri_m_per_km
+        starts, ends = segment_bounds(distance, segment_m)
+        values = np.empty(starts.size)
+        for w in range(0, starts.size, WINDOW_SEGMENTS):
+            a, b = starts[w], ends[min(w + WINDOW_SEGMENTS, starts.size) - 1]
+            lo = int(np.searchsorted(distance, a - RUN_IN_M))
+            hi = min(distance.size, int(np.searchsorted(distance, b, side="right")) + 16)
+            r = iri_segments(distance[lo:hi], z[lo:hi], segment_m, start=float(a))
+            count = min(WINDOW_SEGMENTS, starts.size - w)
+            values[w:w + count] = r.iri_m_per_km[:count]
+    return starts, ends, values
 
 
 def segment_paths(distance: np.ndarray, position: tuple[np.ndarray, np.ndarray],

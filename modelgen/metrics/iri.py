@@ -222,6 +222,13 @@ def _segments(x, length, start, step):
     return starts, np.minimum(starts + length, x[-1])
 
 
+def segment_bounds(distance, segment_length: float = 100.0, start: float | None = None,
+                   step: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The segment starts and ends (m) :func:`iri_segments` uses for a profile's distances."""
+    x = np.asarray(distance, dtype=float)
+    return _segments(x, float(segment_length), start, step)
+
+
 def iri_segments(distance, elevation, segment_length: float = 100.0, *, start: float | None = None,
                  step: float | None = None, moving_average: bool | None = None,
                  integration: str = "auto") -> IriResult:

@@ -1,3 +1,3 @@
-"""Benchmark suites behind ``modelgen bench``: one module per suite (accuracy, speed, ecu)."""
+"""Benchmark suites behind ``modelgen bench``, one module each (accuracy, speed, ecu, batch)."""
 
-SUITES = ("accuracy", "speed", "ecu")
+SUITES = ("accuracy", "speed", "ecu", "batch")
