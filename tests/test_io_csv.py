@@ -114,6 +114,9 @@ def test_unknown_suffix_lists_valid_ones():
     for suffix in UNIT_SUFFIXES:
         assert suffix in str(info.value)
     assert split_unit("acc_body_z_mps2") == ("acc_body_z", "mps2")
+    assert split_unit("lat_deg") == ("lat", "deg")  # the GPS position only
+    with pytest.raises(DataError, match="angles are in rad"):
+        split_unit("roll_deg")
 
 
 def test_writer_validates(tmp_path):

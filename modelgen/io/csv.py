@@ -44,9 +44,11 @@ UNIT_SUFFIXES: dict[str, str] = {
     "m": "m", "mps": "m/s", "mps2": "m/s^2", "mps3": "m/s^3", "mpm": "m/m (slope)",
     "rad": "rad", "radps": "rad/s", "radps2": "rad/s^2", "s": "s", "hz": "Hz",
     "N": "N", "Nm": "N m", "Npm": "N/m", "Nspm": "N s/m", "kg": "kg",
-    "deg": "degree (WGS84 latitude or longitude)",
+    "deg": "deg",  # WGS84 latitude and longitude only (lat_deg, lon_deg)
 }
 TIME_COLUMN = "time_s"
+#: The channels (before the unit suffix) that may carry degrees: a GPS position.
+POSITION_CHANNELS = ("lat", "lon")
 FORMAT_TAG = "modelgen.measurement/1"
 _TRAVEL_COLUMNS = ("speed_mps", "distance_m")
 
@@ -97,10 +99,13 @@ def split_unit(column: str, where: str = "") -> tuple[str, str]:
         No suffix, or one not in :data:`UNIT_SUFFIXES`; names the column (and ``where``).
     """
     channel, _, unit = column.rpartition("_")
+    valid = ", ".join(UNIT_SUFFIXES)
     if not channel or unit not in UNIT_SUFFIXES:
-        valid = ", ".join(UNIT_SUFFIXES)
         raise DataError(f"{where}column {column!r} has no known unit suffix; name it "
                         f"'<channel>_<unit>' with <unit> one of: {valid}")
+    if unit == "deg" and channel not in POSITION_CHANNELS:
+        raise DataError(f"{where}column {column!r}: angles are in rad ('deg' is only for the "
+                        f"position channels lat_deg and lon_deg); units: {valid}")
     return channel, unit
 
 
