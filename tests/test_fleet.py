@@ -147,7 +147,7 @@ def test_streamed_load_transfer_equals_the_whole(drives):
     for piece in Observer("full_car", "sta", **design).stream(iter_measurement(path,
                                                                                chunk_rows=613)):
         streamed.add(piece)
-    got = streamed.result()
+    got = streamed.per_sample()
     for _, left, right in pairs:
         assert np.array_equal(got[left], np.abs(load_transfer_ratio(forces[:, left],
                                                                     forces[:, right])))
@@ -192,3 +192,24 @@ def test_long_profiles_take_the_iri_window_by_window(monkeypatch):
     starts, ends, values = segments.profile_iri(x, z, 50.0)
     assert np.array_equal(starts, whole.start_m) and np.array_equal(ends, whole.end_m)
     assert np.max(np.abs(values - whole.iri_m_per_km)) < 1e-9
+
+
+def test_segment_peaks_equal_the_whole_drive(drives, tmp_path):
+    """The summary's peak |LTR| and residual RMS per segment (formed piece by piece) against
+    the same statistics of the whole estimate over iri_segments' bounds."""
+    from modelgen.analysis.load_transfer import estimated_tyre_forces
+    from modelgen.metrics.loads import load_transfer_ratio
+
+    out = tmp_path / "batch"
+    run_batch([drives / "car.csv"], BatchConfig(chunk_s=0.777), out)
+    rows = [r for r in _rows(out) if r["input"] == "front_left"]
+    whole = load_measurement(drives / "car.csv")
+    est = Observer("full_car", "sta").run(whole)
+    forces = estimated_tyre_forces(est, whole)
+    ltr = np.abs(load_transfer_ratio(forces[:, 2], forces[:, 3]))
+    res = np.max(np.abs(est.diagnostics["residual"]), axis=1)
+    for r in rows[:-1]:  # the last segment ends at the last sample
+        inside = (est.distance >= r["start_m"]) & (est.distance < r["end_m"])
+        assert r["peak_abs_ltr"] == np.max(ltr[inside])
+        assert r["residual_rms"] == pytest.approx(np.sqrt(np.mean(res[inside] ** 2)),
+                                                  rel=1e-12, abs=1e-300)

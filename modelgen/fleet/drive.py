@@ -116,9 +116,9 @@ def _streamed(path: Path, digest: str, config: BatchConfig, out: Path, first: An
                                                               config.speed_kmh, rows)])
     _, model, params = _setup(first, where, config)
     obs = _observer(model, params, config, first.dt, float(np.mean(speed)))
-    del speed
 
-    keep = _Accumulator(model, params)
+    keep = _Accumulator(model, params, len(speed), config.segment_m)
+    del speed
 
     def pieces() -> Any:
         for piece in iter_measurement(path, config.vehicle, config.speed_kmh, rows):
@@ -158,85 +158,147 @@ def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResu
     except DataError as exc:
         raise DataError(f"{where}: {exc}") from None
     save_estimate(out, est, model.coordinate_units, force=True, coordinates=model.coordinates)
-    keep = _Accumulator(model, params)
+    keep = _Accumulator(model, params, len(meas), config.segment_m)
     keep.add_position(meas)
     keep.add(est)
     return _result(path, digest, config, model, params, keep, False, out)
 
 
 class _Accumulator:
-    """The per-sample arrays the summary needs, piece by piece: distance, road, residual and
-    |LTR| per axle (:class:`_LoadTransfer`)."""
+    """What the summary needs, piece by piece, in about 40 bytes per sample: the distance and
+    the road under each tyre (float64, what the exact IRI needs) in arrays sized once, and per
+    segment the residual's sum of squares and the peak |LTR| (:class:`_LoadTransfer`), so
+    nothing else grows with the drive. Segment k holds the samples with start_k <= d <
+    start_k + segment_m, start_k = d_0 + k segment_m (:func:`~modelgen.metrics.iri.iri_segments`'s
+    bounds)."""
 
-    def __init__(self, model: Any, params: Any) -> None:
+    def __init__(self, model: Any, params: Any, samples: int, segment_m: float) -> None:
         from modelgen.metrics.loads import axle_pairs
         from modelgen.runtime.core import compiled_model
 
         linear, static, self.geometry = compiled_model(model, params)
-        self.parts: dict[str, list[np.ndarray]] = {"distance": [], "u": [], "res": [],
-                                                   "lat": [], "lon": []}
-        self.ltr = _LoadTransfer(linear, static, axle_pairs(model.inputs))
-        self.ltr.dtype = np.float32
+        self.distance = np.empty(samples)
+        self.u = np.empty((samples, len(model.inputs)))
+        self.filled = 0
+        self.segment_m = float(segment_m)
+        self.segments = _SegmentStats(self.segment_m)
+        self.ltr = _LoadTransfer(linear, static, axle_pairs(model.inputs), self.segments)
+        self.lat: list[np.ndarray] = []  # float32 offsets from the first position
+        self.lon: list[np.ndarray] = []
+        self.origin: tuple[float, float] | None = None
 
     def add_position(self, meas: Any) -> None:
         """The GPS channels of a measurement (piece), when it has both."""
         from modelgen.world.gps import LATITUDE, LONGITUDE
 
         if LATITUDE in meas.channels and LONGITUDE in meas.channels:
-            self.parts["lat"].append(np.asarray(meas.channels[LATITUDE], dtype=float))
-            self.parts["lon"].append(np.asarray(meas.channels[LONGITUDE], dtype=float))
+            lat = np.asarray(meas.channels[LATITUDE], dtype=float)
+            lon = np.asarray(meas.channels[LONGITUDE], dtype=float)
+            if self.origin is None:
+                self.origin = (float(lat[0]), float(lon[0]))
+            self.lat.append((lat - self.origin[0]).astype(np.float32))
+            self.lon.append((lon - self.origin[1]).astype(np.float32))
 
     def position(self) -> tuple[np.ndarray, np.ndarray] | None:
-        lat, lon = self.array("lat"), self.array("lon")
-        n = sum(len(d) for d in self.parts["distance"])
-        if lat is None or lon is None or len(lat) != n:
+        if self.origin is None:
             return None
-        return lat, lon
+        lat, lon = np.concatenate(self.lat), np.concatenate(self.lon)
+        if len(lat) != self.filled:
+            return None
+        return (lat.astype(np.float64) + self.origin[0],  # in float64: float32 + float is
+                lon.astype(np.float64) + self.origin[1])  # float32 (a 4 cm step at 5 deg)
 
     def add(self, est: Any) -> None:
-        # copies: est.u is a column view of the piece's whole output array, which a view
-        # would keep alive (80 floats per sample instead of 4)
-        self.parts["distance"].append(np.array(est.distance, dtype=np.float64))
-        self.parts["u"].append(np.array(est.u, dtype=np.float64))
+        n = len(est.time)
+        k = slice(self.filled, self.filled + n)
+        self.distance[k] = est.distance
+        self.u[k] = est.u  # a copy: est.u is a view of the piece's whole output array
+        self.filled += n
         diag = getattr(est, "diagnostics", None) or {}
-        if "residual" in diag:  # a diagnostic: float32 keeps the memory of long drives down
-            self.parts["res"].append(np.max(np.abs(diag["residual"]), axis=1)
-                                     .astype(np.float32))
-        self.ltr.add(est)
+        if "residual" in diag:
+            self.segments.residual(self.distance[k], np.max(np.abs(diag["residual"]), axis=1))
+        self.ltr.add(est, self.distance[k])
 
-    def array(self, key: str) -> np.ndarray | None:
-        return np.concatenate(self.parts[key]) if self.parts[key] else None
+
+class _SegmentStats:
+    """Per segment: sum and count of the squared residual, and the peak |LTR| per axle."""
+
+    def __init__(self, segment_m: float) -> None:
+        self.segment_m = segment_m
+        self.d0: float | None = None
+        self.sq = np.zeros(0)
+        self.count = np.zeros(0)
+        self.peak = np.zeros((0, 0))
+
+    def index(self, distance: np.ndarray) -> np.ndarray:
+        if self.d0 is None:
+            self.d0 = float(distance[0])
+        k = np.floor((distance - self.d0) / self.segment_m).astype(np.int64)
+        # the bounds as iri_segments forms them: d0 + segment_m k, compared as it compares
+        starts = self.d0 + self.segment_m * np.arange(k.max() + 2)
+        k = np.searchsorted(starts, distance, side="right") - 1
+        return np.maximum(k, 0)
+
+    def _grow(self, size: int, axles: int = 0) -> None:
+        if size > len(self.sq):
+            self.sq = np.concatenate([self.sq, np.zeros(size - len(self.sq))])
+            self.count = np.concatenate([self.count, np.zeros(size - len(self.count))])
+        axles = max(axles, self.peak.shape[1])
+        if size > self.peak.shape[0] or axles > self.peak.shape[1]:
+            peak = np.full((max(size, self.peak.shape[0]), axles), np.nan)
+            peak[:self.peak.shape[0], :self.peak.shape[1]] = self.peak
+            self.peak = peak
+
+    def residual(self, distance: np.ndarray, residual: np.ndarray) -> None:
+        k = self.index(distance)
+        self._grow(int(k.max()) + 1)
+        np.add.at(self.sq, k, residual.astype(float) ** 2)
+        np.add.at(self.count, k, 1.0)
+
+    def load_transfer(self, distance: np.ndarray, ltr: np.ndarray) -> None:
+        k = self.index(distance)
+        self._grow(int(k.max()) + 1, ltr.shape[1])
+        for a in range(ltr.shape[1]):
+            current = self.peak[:, a]
+            np.fmax.at(current, k, ltr[:, a])
+            self.peak[:, a] = current
+
+    def residual_rms(self, count: int) -> np.ndarray:
+        self._grow(count)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.sqrt(self.sq[:count] / self.count[:count])
 
 
 class _LoadTransfer:
-    """|LTR| of each left/right axle per sample, as pieces arrive. The road rate is numpy's
-    gradient of the whole drive (forward at the first sample, central inside, backward at the
-    last), so each sample waits for the next: the values equal those computed at once."""
+    """|LTR| of each left/right axle per sample, as pieces arrive, into the segments' peaks.
+    The road rate is numpy's gradient of the whole drive (forward at the first sample, central
+    inside, backward at the last), so each sample waits for the next: the values equal those
+    computed at once."""
 
-    def __init__(self, linear: Any, static: np.ndarray, pairs: list[tuple[str, int, int]]):
+    def __init__(self, linear: Any, static: np.ndarray, pairs: list[tuple[str, int, int]],
+                 segments: _SegmentStats | None = None):
         self.linear, self.static, self.pairs = linear, static, pairs
         self.rows = list(linear.wheel_rows)
         self.dt: float | None = None
         self.prev: np.ndarray | None = None  # the finished sample before ``held``
-        self.held: np.ndarray | None = None  # (u, z, zd) of the last sample, rate unknown
-        self.parts: list[np.ndarray] = []
+        self.held: np.ndarray | None = None  # (u, z, zd, d) of the last sample, rate unknown
         self.usable = bool(pairs)
-        #: storage of the per-sample |LTR| (the batch keeps float32: 4 bytes per sample)
-        self.dtype: type = np.float64
+        self.segments = segments
+        self.samples: list[np.ndarray] = []  # per-sample |LTR| when no segments are given
 
-    def add(self, est: Any) -> None:
+    def add(self, est: Any, distance: np.ndarray | None = None) -> None:
         q_hat, qd_hat = getattr(est, "q_hat", None), getattr(est, "qd_hat", None)
         if not self.usable or q_hat is None or qd_hat is None:
             self.usable = False
             return
         if self.dt is None:
             self.dt = float(est.time[1] - est.time[0])
+        d = np.asarray(est.distance if distance is None else distance, dtype=float)
         new = np.hstack([np.asarray(est.u), np.asarray(q_hat)[:, self.rows],
-                         np.asarray(qd_hat)[:, self.rows]])
+                         np.asarray(qd_hat)[:, self.rows], d[:, None]])
         rows = [r for r in (self.prev, self.held) if r is not None]
         a = np.vstack([*rows, new]) if rows else new
-        n = self.n_u
-        u = a[:, :n]
+        u = a[:, :self.n_u]
         rate = (u[2:] - u[:-2]) / (2.0 * self.dt)  # central, for a[1:-1]
         if self.prev is None:  # the drive's first sample: forward
             rate = np.vstack([(u[1] - u[0]) / self.dt, rate])
@@ -244,7 +306,7 @@ class _LoadTransfer:
         else:
             done = a[1:-1]
         self._emit(done, rate)
-        self.prev, self.held = a[-2], a[-1]
+        self.prev, self.held = a[-2].copy(), a[-1].copy()
 
     @property
     def n_u(self) -> int:
@@ -257,21 +319,30 @@ class _LoadTransfer:
             return
         n = self.n_u
         kt, ct = self.linear.tyres()
-        force = tyre_forces(a[:, n:2 * n], a[:, 2 * n:], a[:, :n], rate, kt, ct,
+        force = tyre_forces(a[:, n:2 * n], a[:, 2 * n:3 * n], a[:, :n], rate, kt, ct,
                             self.static).force
-        self.parts.append(np.column_stack([
-            np.abs(load_transfer_ratio(force[:, left], force[:, right]))
-            for _, left, right in self.pairs]).astype(self.dtype))
+        ltr = np.column_stack([np.abs(load_transfer_ratio(force[:, left], force[:, right]))
+                               for _, left, right in self.pairs])
+        if self.segments is not None:
+            self.segments.load_transfer(a[:, 3 * n], ltr)
+        else:
+            self.samples.append(ltr)
 
-    def result(self) -> dict[int, np.ndarray]:
-        """|LTR| per sample of each paired input's axle (the last sample finished here)."""
+    def finish(self) -> None:
+        """Close the drive: the last sample's rate is the backward difference."""
         if not self.usable or self.held is None or self.prev is None or self.dt is None:
-            return {}
+            return
         n = self.n_u
-        last = ((self.held[:n] - self.prev[:n]) / self.dt)[None, :]  # backward
+        last = ((self.held[:n] - self.prev[:n]) / self.dt)[None, :]
         self._emit(self.held[None, :], last)
         self.held = None
-        ltr = np.concatenate(self.parts)
+
+    def per_sample(self) -> dict[int, np.ndarray]:
+        """|LTR| per sample of each paired input's axle (without segments)."""
+        self.finish()
+        if not self.samples:
+            return {}
+        ltr = np.concatenate(self.samples)
         out: dict[int, np.ndarray] = {}
         for a, (_, left, right) in enumerate(self.pairs):
             out[left] = out[right] = ltr[:, a]
@@ -280,14 +351,11 @@ class _LoadTransfer:
 
 def _result(path: Path, digest: str, config: BatchConfig, model: Any, params: Any,
             keep: _Accumulator, streamed: bool, out: Path) -> DriveResult:
-    distance, u = keep.array("distance"), keep.array("u")
-    assert distance is not None and u is not None
-    residual = keep.array("res")
-    if residual is None:
-        residual = np.full(len(distance), np.nan)
+    distance, u = keep.distance[:keep.filled], keep.u[:keep.filled]
+    keep.ltr.finish()
     tracks = dict(zip(model.inputs, keep.geometry.tracks, strict=True))
     position = keep.position()
     rows = drive_rows(path.name, digest, distance, u, tuple(model.inputs), tracks,
-                      keep.ltr.result(), residual, config.segment_m, position)
+                      keep.segments, keep.ltr.pairs, config.segment_m, position)
     paths = segment_paths(distance, position, rows) if position is not None else None
     return DriveResult(rows, "ok", "", streamed, str(out), paths)

@@ -30,8 +30,8 @@ RUN_IN_M = 300.0
 
 
 def drive_rows(drive: str, digest: str, distance: np.ndarray, road: np.ndarray,
-               inputs: tuple[str, ...], tracks: dict[str, str], ltr: dict[int, np.ndarray],
-               residual: np.ndarray, segment_m: float,
+               inputs: tuple[str, ...], tracks: dict[str, str], stats: Any,
+               pairs: list[tuple[str, int, int]], segment_m: float,
                position: tuple[np.ndarray, np.ndarray] | None = None
                ) -> list[dict[str, Any]]:
     """One row per input and segment.
@@ -44,10 +44,10 @@ def drive_rows(drive: str, digest: str, distance: np.ndarray, road: np.ndarray,
         The estimated road under each tyre (m).
     tracks : dict
         Input -> "left", "right" or "centre".
-    ltr : dict of int to ndarray (N,)
-        |load transfer ratio| per sample of each input's axle (inputs in left/right pairs).
-    residual : ndarray (N,)
-        max |y - q_hat| per sample (m or rad).
+    stats : segment statistics
+        ``peak`` (n_segments, n_axles): peak |load transfer ratio| of each left/right axle
+        (``pairs``) per segment; ``residual_rms(n)``: the RMS of max |y - q_hat| (m or rad)
+        per segment (:class:`modelgen.fleet.drive._SegmentStats`).
     segment_m : float
         Segment length (m).
     position : (lat, lon) of ndarray (N,), optional
@@ -59,11 +59,12 @@ def drive_rows(drive: str, digest: str, distance: np.ndarray, road: np.ndarray,
     """
     rows: list[dict[str, Any]] = []
     step = (distance[-1] - distance[0]) / max(distance.size - 1, 1)  # the .erd grid's
+    axle_of = {i: a for a, (_, left, right) in enumerate(pairs) for i in (left, right)}
     for j, name in enumerate(inputs):
         starts, ends, values = profile_iri(distance, road[:, j], segment_m)
+        residual_rms = stats.residual_rms(len(starts))
         for k, (a, b, value) in enumerate(zip(starts, ends, values, strict=True)):
             lo, hi = np.searchsorted(distance, [a, b])
-            inside = slice(int(lo), int(hi))
             k0 = int(np.ceil((a - distance[0]) / step)) if step > 0 else 0
             k1 = int(np.ceil((b - distance[0]) / step)) if step > 0 else 0
             grid = distance[0] + step * np.arange(k0, k1)
@@ -72,11 +73,11 @@ def drive_rows(drive: str, digest: str, distance: np.ndarray, road: np.ndarray,
                    "start_m": float(a), "end_m": float(b), "iri_m_per_km": float(value),
                    "samples": int(hi - lo)}
             row.update(_spectrum(grid, np.interp(grid, distance, road[:, j])))
-            some = hi > lo
-            row["peak_abs_ltr"] = float(np.max(ltr[j][inside])) if j in ltr and some \
-                else float("nan")
-            row["residual_rms"] = float(np.sqrt(np.mean(
-                np.asarray(residual[inside], dtype=float) ** 2))) if some else float("nan")
+            a_ = axle_of.get(j)
+            peak = stats.peak[k, a_] if a_ is not None and k < stats.peak.shape[0] and \
+                a_ < stats.peak.shape[1] else float("nan")
+            row["peak_abs_ltr"] = float(peak)
+            row["residual_rms"] = float(residual_rms[k])
             if position is not None:
                 for end, at in (("start", a), ("end", b)):
                     row[f"{end}_lat_deg"] = float(np.interp(at, distance, position[0]))
