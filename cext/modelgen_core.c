@@ -82,6 +82,32 @@ static int check_finite(const double *v, Py_ssize_t n, const char *arg) {
     return 0;
 }
 
+/* A non-finite value of a (rows x cols) row-major buffer: ValueError naming sample and
+ * column (or index for rows == 1). */
+static int check_finite_rows(const double *v, Py_ssize_t rows, Py_ssize_t cols,
+                             const char *arg) {
+    for (Py_ssize_t i = 0; i < rows * cols; ++i)
+        if (!isfinite(v[i])) {
+            PyErr_Format(PyExc_ValueError, "argument '%s' holds a non-finite value at sample "
+                         "%zd, column %zd", arg, i / cols, i % cols);
+            return -1;
+        }
+    return 0;
+}
+
+/* An output buffer sharing memory with another argument: the loop would read what it has
+ * already overwritten (ValueError naming both). */
+static int check_disjoint(const Py_buffer *out, const char *out_name, const Py_buffer *other,
+                          const char *other_name) {
+    const char *a = out->buf, *b = other->buf;
+    if (out->len > 0 && other->len > 0 && a < b + other->len && b < a + out->len) {
+        PyErr_Format(PyExc_ValueError, "argument '%s' shares memory with '%s'; pass separate "
+                     "arrays", out_name, other_name);
+        return -1;
+    }
+    return 0;
+}
+
 /* Work memory of one call: CasADi's argument/result pointer arrays and work vectors (the
  * larger of setup's and fast's), the setup result c, plus float copies of every input and
  * output for the single-precision variants. Sized with a floor of 1 because CasADi reports 0
@@ -173,7 +199,8 @@ PyDoc_STRVAR(run_doc,
 "run(name, x0, Y, p, dt, X, OUT)\n--\n\n"
 "Run the observer `name` over the N samples of Y (N, ny) from state x0 (nx,), with parameters\n"
 "p (np,) and sample interval dt (s). Fills X (N, nx) with the state after each sample and\n"
-"OUT (N, nout) with the outputs. All arrays float64, C-contiguous; X and OUT writable.\n"
+"OUT (N, nout) with the outputs. All arrays float64, C-contiguous, finite; X and OUT\n"
+"writable and sharing no memory with each other or with the inputs.\n"
 "The loop runs in C with the GIL released; chunked calls continuing from X[-1] equal one\n"
 "long call bit for bit.");
 
@@ -212,7 +239,12 @@ static PyObject *core_run(PyObject *self, PyObject *args) {
     if (get_array(op, "p", -1, e->np, 0, &bp)) goto release2;
     if (get_array(oX, "X", N, e->nx, 1, &bX)) goto release3;
     if (get_array(oOUT, "OUT", N, e->nout, 1, &bOUT)) goto release4;
-    if (check_finite(bx0.buf, e->nx, "x0") || check_finite(bp.buf, e->np, "p")) goto release5;
+    if (check_finite(bx0.buf, e->nx, "x0") || check_finite(bp.buf, e->np, "p") ||
+        check_finite_rows(bY.buf, N, e->ny, "Y")) goto release5;
+    if (check_disjoint(&bX, "X", &bx0, "x0") || check_disjoint(&bX, "X", &bY, "Y") ||
+        check_disjoint(&bX, "X", &bp, "p") || check_disjoint(&bOUT, "OUT", &bx0, "x0") ||
+        check_disjoint(&bOUT, "OUT", &bY, "Y") || check_disjoint(&bOUT, "OUT", &bp, "p") ||
+        check_disjoint(&bOUT, "OUT", &bX, "X")) goto release5;
 
     work_t m;
     if (work_alloc(e, &m)) goto release5;
@@ -285,7 +317,7 @@ static PyObject *core_model(PyObject *self, PyObject *args) {
     Py_buffer bp, bout;
     if (get_array(op, "p", -1, e->np, 0, &bp)) return NULL;
     if (get_array(oout, "out", -1, nout, 1, &bout)) { PyBuffer_Release(&bp); return NULL; }
-    int failed = check_finite(bp.buf, e->np, "p");
+    int failed = check_finite(bp.buf, e->np, "p") || check_disjoint(&bout, "out", &bp, "p");
     if (!failed) {
         mg_int sz_arg = 0, sz_res = 0, sz_iw = 0, sz_w = 0;
         e->work(&sz_arg, &sz_res, &sz_iw, &sz_w);
@@ -393,7 +425,14 @@ static PyObject *core_truth(PyObject *self, PyObject *args) {
     if (get_array(op, "p", -1, e->np, 0, &bp)) goto r2;
     if (get_array(oX, "X", N, 2 * e->nq, 1, &bX)) goto r3;
     if (get_array(oOUT, "OUT", N, e->nout, 1, &bOUT)) goto r4;
-    if (check_finite(bp.buf, e->np, "p") || check_finite(bx0.buf, 2 * e->nq, "x0")) goto r5;
+    if (check_finite(bp.buf, e->np, "p") || check_finite(bx0.buf, 2 * e->nq, "x0") ||
+        check_finite_rows(bU.buf, N, e->nu, "U") || check_finite_rows(bV.buf, N, e->nu, "V"))
+        goto r5;
+    if (check_disjoint(&bX, "X", &bx0, "x0") || check_disjoint(&bX, "X", &bU, "U") ||
+        check_disjoint(&bX, "X", &bV, "V") || check_disjoint(&bX, "X", &bp, "p") ||
+        check_disjoint(&bOUT, "OUT", &bx0, "x0") || check_disjoint(&bOUT, "OUT", &bU, "U") ||
+        check_disjoint(&bOUT, "OUT", &bV, "V") || check_disjoint(&bOUT, "OUT", &bp, "p") ||
+        check_disjoint(&bOUT, "OUT", &bX, "X")) goto r5;
     fwork_t s, o;
     if (fwork_alloc(e->step_work, &s)) goto r5;
     if (fwork_alloc(e->out_work, &o)) { fwork_free(&s); goto r5; }

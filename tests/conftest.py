@@ -23,3 +23,13 @@ def shared_file():
 def belgian_block_crg(shared_file) -> Path:
     """The intact Belgian-block surface of the shared data."""
     return shared_file("opencrg/belgian_block_intact.crg")
+
+
+def _register_hypothesis_profiles() -> None:
+    """``--hypothesis-profile=long``: the deep fuzz runs (tests/test_fuzz.py reads it too)."""
+    from hypothesis import settings
+
+    settings.register_profile("long", max_examples=10_000, deadline=None)
+
+
+_register_hypothesis_profiles()

@@ -190,7 +190,7 @@ def read_measurement_csv(path: str | os.PathLike[str]) -> Table:
         cell, non-finite run, time not strictly increasing; the message names file and line.
     """
     where = f"{path}: "
-    lines = Path(path).read_text(encoding="utf-8").splitlines()
+    lines = _text(path, where).splitlines()
     metadata, names, i = _read_header(iter(lines), where)
     rows = lines[i + 1:]
     while rows and not rows[-1].strip():
@@ -199,6 +199,16 @@ def read_measurement_csv(path: str | os.PathLike[str]) -> Table:
     if not rows:
         raise DataError(f"{where}no data rows after the header (line {i + 1})")
     return _table(rows, names, first, where, metadata, str(path))
+
+
+def _text(path: str | os.PathLike[str], where: str) -> str:
+    """The file as UTF-8 text; DataError naming the byte that is not."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        bad = exc.object[exc.start:exc.start + 1]
+        raise DataError(f"{where}not UTF-8 text (byte {exc.start}: {bad!r}); a measurement "
+                        "CSV is UTF-8") from None
 
 
 def _read_header(lines: Iterator[str], where: str) -> tuple[dict[str, str], list[str], int]:
@@ -249,11 +259,19 @@ def iter_measurement_csv(path: str | os.PathLike[str], chunk_rows: int) -> Itera
     remainder; a remainder of one row joins the chunk before it), each a Table with the file's
     metadata: the values of :func:`read_measurement_csv`, with the same checks and messages
     (line numbers of the whole file), in memory one chunk at a time."""
-    from itertools import islice
-
     if chunk_rows < 2:
         raise SpecError(f"chunk_rows must be >= 2, got {chunk_rows!r}")
     where = f"{path}: "
+    try:
+        yield from _chunks(path, chunk_rows, where)
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{where}not UTF-8 text (byte {exc.start} of a chunk); a measurement "
+                        "CSV is UTF-8") from None
+
+
+def _chunks(path: str | os.PathLike[str], chunk_rows: int, where: str) -> Iterator[Table]:
+    from itertools import islice
+
     with Path(path).open(encoding="utf-8") as fh:
         metadata, names, i = _read_header(fh, where)
         first, previous, pending = i + 2, None, None

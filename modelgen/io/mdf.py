@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from modelgen.errors import DataError, SpecError
+from modelgen.errors import DataError, ModelgenError, SpecError
 from modelgen.io.atomic import atomic_path, check_writable
 from modelgen.io.csv import (
     TIME_COLUMN,
@@ -258,6 +258,11 @@ def read_measurement_mdf(path: str | os.PathLike[str], *,
             t = np.asarray(sig.timestamps, dtype=np.float64)
             series[target] = (t, np.asarray(sig.samples, dtype=np.float64) * factor + offset)
         comment = mdf.header.comment or ""
+    except ModelgenError:
+        raise
+    except Exception as exc:  # a damaged file: asammdf fails in many ways (XML, struct, ...)
+        raise DataError(f"{where}cannot be read as MDF: {type(exc).__name__}: "
+                        f"{str(exc).splitlines()[0] if str(exc) else ''}") from None
     finally:
         mdf.close()
     _check_schema([TIME_COLUMN, *series], where)
