@@ -23,7 +23,7 @@ FLAGS = (CEXT / "flags.txt").read_text(encoding="utf-8").split()
 
 
 class BuildPyWithCext(build_py):
-    """Also copy cext/ into the built package as modelgen/_cext."""
+    """Also copy cext/ (and benchmarks/c_loop.c) into the built package as modelgen/_cext."""
 
     def run(self) -> None:
         super().run()
@@ -32,6 +32,8 @@ class BuildPyWithCext(build_py):
         for path in CEXT.iterdir():
             if path.suffix in (".c", ".h", ".txt"):
                 shutil.copy2(path, target / path.name)
+        # the C loop `modelgen bench speed` compares the extension with, wherever installed
+        shutil.copy2(ROOT / "benchmarks" / "c_loop.c", target / "c_loop.c")
 
 
 setup(

@@ -75,7 +75,7 @@ def _run(cmd: list[str], what: str) -> None:
 
 
 def compile_extension(module_name: str, sources: list[Path], include: Path, out_dir: Path,
-                      jobs: int | None = None) -> Path:
+                      jobs: int | None = None, extra_flags: tuple[str, ...] = ()) -> Path:
     """Compile ``sources`` with the extension source into ``<out_dir>/<module_name><suffix>``.
 
     Parameters
@@ -90,6 +90,9 @@ def compile_extension(module_name: str, sources: list[Path], include: Path, out_
         Where the objects and the module are written.
     jobs : int, optional
         Parallel compiler processes (default: the machine's cores).
+    extra_flags : tuple of str
+        Added to every compile and the link (e.g. ``-fsanitize=address``: the sanitizer
+        build of the tests).
 
     Raises
     ------
@@ -104,7 +107,8 @@ def compile_extension(module_name: str, sources: list[Path], include: Path, out_
     for src in [cext / EXTENSION_SOURCE, *sources]:
         obj = out_dir / f"{src.stem}.o"
         define = [f"-DMG_MODULE_NAME={module_name}"] if src.name == EXTENSION_SOURCE else []
-        commands.append(([*cc, *flags, *define, *includes, "-c", str(src), "-o", str(obj)],
+        commands.append(([*cc, *flags, *extra_flags, *define, *includes, "-c", str(src), "-o",
+                          str(obj)],
                          f"compiling {src.name}"))
         objects.append(obj)
     with ThreadPoolExecutor(max_workers=jobs or os.cpu_count() or 1) as pool:
@@ -114,5 +118,6 @@ def compile_extension(module_name: str, sources: list[Path], include: Path, out_
     ldshared = shlex.split(sysconfig.get_config_var("LDSHARED") or f"{cc[0]} -shared")
     if not shutil.which(ldshared[0]):
         ldshared = [*cc, "-shared"]
-    _run([*ldshared, *map(str, objects), "-o", str(target), "-lm"], f"linking {target.name}")
+    _run([*ldshared, *extra_flags, *map(str, objects), "-o", str(target), "-lm"],
+         f"linking {target.name}")
     return target

@@ -39,7 +39,10 @@ import numpy as np
 from modelgen.observers.methods import METHODS, SCHEMES
 
 ROOT = Path(__file__).resolve().parents[3]
-C_LOOP = ROOT / "benchmarks" / "c_loop.c"
+#: The C loop: the checkout's, else the copy shipped in the package (setup.py).
+C_LOOP = next((p for p in (ROOT / "benchmarks" / "c_loop.c",
+                           Path(__file__).resolve().parents[2] / "_cext" / "c_loop.c")
+               if p.is_file()), ROOT / "benchmarks" / "c_loop.c")
 GENERATED = ROOT / "generated"
 GOALS = {"extension_vs_c_loop_max": 1.2, "casadi_vm_vs_extension_min": 40.0,
          "numpy_oracle_vs_extension_min": 500.0, "extension_ns_full_car_max": 150.0}
@@ -119,6 +122,25 @@ def samples(vehicle: str, n: int) -> tuple[np.ndarray, float, float]:
 
 
 # ------------------------------------------------------------------ the C loop
+def observer_source(vehicle: str, symbol: str, workdir: Path) -> Path:
+    """The generated C of one observer: the checkout's ``generated/`` file, else rendered
+    from the model into ``workdir`` (an installed package ships no generated tree)."""
+    stem = symbol.removeprefix("mg_")
+    source = GENERATED / vehicle / f"{stem}.c"
+    if source.is_file():
+        return source
+    rendered = workdir / f"{stem}.c"
+    if not rendered.is_file():
+        from modelgen.codegen.render import render_vehicle
+        from modelgen.model.vehicle import load_model
+
+        files = render_vehicle(load_model(vehicle), baked=False).files
+        for name in (f"{stem}.c", f"{stem}.h"):
+            (workdir / name).write_text(files[name])
+    return rendered
+
+
+
 def build_flags() -> list[str]:
     """The extension's compile flags: Python's CFLAGS and CCSHARED, then ``cext/flags.txt``."""
     from modelgen.codegen.compile import compile_flags
@@ -231,7 +253,7 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
     X, OUT = np.empty((n, info["nx"])), np.empty((n, info["nout"]))
     ns: dict[str, float | None] = {"extension_run": np.inf, "c_loop": None}
     f = step_function(vehicle, method, scheme)
-    source = GENERATED / vehicle / f"{f.name().removeprefix('mg_')}.c"
+    source = observer_source(vehicle, f.name(), workdir)
     lib = None
     if C_LOOP.is_file() and source.is_file():
         lib = c_loop_library(f.name(), source, workdir, single=False)
