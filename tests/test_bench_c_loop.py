@@ -5,6 +5,7 @@ shipped in the package (setup.py copies benchmarks/c_loop.c into modelgen/_cext)
 from __future__ import annotations
 
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,7 +23,8 @@ def test_c_loop_without_a_checkout(tmp_path, monkeypatch):
     symbol = step_function("quarter_car", "sta", "implicit").name()
     source = speed.observer_source("quarter_car", symbol, tmp_path)
     assert source.parent == tmp_path and source.is_file()
-    committed = (speed.ROOT / "generated" / "quarter_car" / source.name).read_text()
+    checkout = Path(__file__).resolve().parents[1]  # the tests' checkout, not the install
+    committed = (checkout / "generated" / "quarter_car" / source.name).read_text()
     # the committed code, rendered (the banner's input hash leaves out the parameter sets)
     assert source.read_text().split("*/\n", 1)[1] == committed.split("*/\n", 1)[1]
     lib = speed.c_loop_library(symbol, source, tmp_path, single=False)
