@@ -72,7 +72,8 @@ def run_valgrind(folder: Path) -> int:
     cmd = ["valgrind", "--leak-check=full", "--show-leak-kinds=definite",
            "--errors-for-leak-kinds=definite", "--xml=yes", f"--xml-file={xml}", *supp,
            sys.executable, "-c", DRIVE]
-    done = subprocess.run(cmd, cwd=ROOT, env={**os.environ, "PYTHONMALLOC": "malloc"},
+    # outside the checkout, so that the installed modelgen (with its built core) is imported
+    done = subprocess.run(cmd, cwd=folder, env={**os.environ, "PYTHONMALLOC": "malloc"},
                           capture_output=True, text=True)
     if "drive done" not in done.stdout:
         print(done.stdout[-2000:], done.stderr[-2000:])
