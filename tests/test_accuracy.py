@@ -163,7 +163,10 @@ def test_cli_json_and_table(capsys):
                       "band-passed 0.5-50 m, first 100 m skipped")
     assert out[1].split() == ["estimator", "rms_mm", "corr", "PO_dB", "MO_dB", "GO_dB",
                               "plates_err_mm"]
-    assert len(out) == 4  # title, header, one estimator, best observer
+    # title, header, one estimator, the sensor gap's title and row, best observer
+    assert len(out) == 6
+    gap = expected.metadata["sensor_gap"]
+    assert out[4].split() == ["sta-implicit", f"{100 * gap.score:.2f}", "%"]
     name, rms, corr, po, mo, go, plates = out[2].split()
     assert name == "sta-implicit" and plates == "-"  # no plates on the quarter-car drive
     assert float(rms) == pytest.approx(expected.rms_mm, abs=5e-4)
@@ -171,7 +174,7 @@ def test_cli_json_and_table(capsys):
     for band, shown in zip(("PO", "MO", "GO"), (po, mo, go), strict=True):
         assert float(shown) == pytest.approx(expected.band_db[band], abs=5e-3), band
     assert float(rms) <= 3.0 and float(corr) >= 0.95
-    assert out[3] == f"# best observer: sta-implicit ({expected.rms_mm:.3f} mm)"
+    assert out[5] == f"# best observer: sta-implicit ({expected.rms_mm:.3f} mm)"
 
 
 def test_cli_rejects_an_estimator_the_sensors_do_not_allow(capsys):

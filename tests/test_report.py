@@ -129,14 +129,18 @@ def test_html_is_self_contained_and_parses(report):
     import base64
 
     embedded = [base64.b64decode(s.split(",", 1)[1]) for s in parser.sources]
-    assert embedded[0] == (path.parent / "profile.png").read_bytes()
+    assert embedded[0] == (path.parent / "iri.png").read_bytes()  # the IRI figure first
+    assert embedded[1] == (path.parent / "profile.png").read_bytes()
 
 
 def test_html_shows_metrics_input_and_versions(report):
     _, page = report
-    for value in ("2.013", "0.8765", "-0.4321", "2.346", "0.8123", "1.235", "0.125", "-0.0625",
-                  "0.375, -0.625", "1.875", "0.9375"):
+    # rounded to what they mean: mm to 0.01, dB to 0.1, correlation to 4 digits
+    for value in ("2.01", "0.8765", "-0.4", "2.35", "0.8123", "+1.2", "+0.1", "-0.1",
+                  "0.38 -0.62", "1.88", "0.9375"):
         assert f">{value}<" in page, value
+    for raw in ("2.013", "-0.4321", "0.0625", "1.875"):
+        assert f">{raw}" not in page, raw
     for text in ("full_car", "passenger", "paper", "1000", "72", "z1_m", "5e-05", "numpy",
                  "scipy", "matplotlib", "modelgen", "smo1", "hosm", "truth", "398.5 to 402.5"):
         assert text in page, text
@@ -152,7 +156,7 @@ def test_overwrite_is_refused_without_force(report, drive):
     path, page = report
     m, estimates = drive
     before = {p.name: p.read_bytes() for p in path.parent.iterdir()}
-    with pytest.raises(OutputExistsError, match="report.html|profile.png"):
+    with pytest.raises(OutputExistsError, match="report.html|iri.png"):
         write_report(path.parent, m, estimates)
     assert {p.name: p.read_bytes() for p in path.parent.iterdir()} == before
 
@@ -194,7 +198,9 @@ def test_no_truth_shows_the_estimates_alone(drive, tmp_path):
     assert "errors.png" not in page
     for name in ("profile.png", "psd.png", "states.png", "loads.png"):
         png_size((tmp_path / name).read_bytes())
-    assert "No accuracy metrics were given." in page
+    assert "No reference profile and no simulated truth" in page
+    assert "the sensor gap is the only score of this estimate" in page
+    assert "sensor gap (%)" in page
 
 
 def test_no_truth_with_a_reference_profile_and_force(drive, tmp_path):
@@ -281,3 +287,75 @@ def test_decimate_keeps_the_envelope():
     assert 54_321 in idx and idx[0] == 0 and idx[-1] == y.size - 1
     assert np.nanmin(y[idx]) == np.nanmin(y)
     np.testing.assert_array_equal(decimate(y[:500], 1000), np.arange(500))
+
+
+# ------------------------------------------------------------------------------- the CLI
+def _summary_text(page: str) -> str:
+    start, end = page.index('<section class="summary"'), page.index("</section>")
+    import html
+
+    return html.unescape(re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", page[start:end])))
+
+
+def test_cli_report_with_measurement_reference_or_recorded_score(tmp_path, capsys):
+    """`modelgen report` gives the same summary as the demo: with the simulated measurement
+    (truth and sensor gap), with only the recording (the sensor gap, said to be the only score),
+    with a reference profile, and from the score `estimate --score` recorded."""
+    from modelgen.analysis.roughness import wheel_roughness
+    from modelgen.cli import main
+    from modelgen.estimation.estimate_files import load_estimate
+    from modelgen.world.measurement_files import true_road
+
+    meas, est_file = tmp_path / "m.csv", tmp_path / "e.csv"
+    assert main(["simulate", "--scenario", "tractor-roll", "--length", "400",
+                 "--out", str(meas)]) == 0
+    assert main(["estimate", str(meas), "--estimator", "smo1", "--score",
+                 "--out", str(est_file)]) == 0
+    est, _ = load_estimate(est_file)
+    road = true_road(meas, est.inputs)
+
+    assert main(["report", str(est_file), "--measurement", str(meas), "--segment", "50",
+                 "--out", str(tmp_path / "a")]) == 0
+    text = _summary_text((tmp_path / "a" / "report.html").read_text(encoding="utf-8"))
+    assert "RMS error against the truth" in text and "median sensor gap" in text
+    expected = wheel_roughness(est.distance, est.u, [("left", "left", 0.0),
+                                                     ("right", "right", 0.0)],
+                               segment_m=50.0, reference=road)
+    for w in expected:  # the summary's IRI and the truth's, rounded to 0.01 m/km
+        assert (f"{w.wheel} {w.iri.overall_m_per_km:.2f} {w.reference.overall_m_per_km:.2f}"
+                in text)
+
+    recording = tmp_path / "recording.csv"
+    lines = meas.read_text(encoding="utf-8").splitlines()
+    header = next(i for i, line in enumerate(lines) if not line.startswith("#"))
+    names = lines[header].split(",")
+    keep = [i for i, n in enumerate(names) if not n.startswith("true_road_")]
+    recording.write_text("\n".join(lines[:header] + [",".join(
+        line.split(",")[i] for i in keep) for line in lines[header:]]) + "\n", encoding="utf-8")
+    assert main(["report", str(est_file), "--measurement", str(recording),
+                 "--out", str(tmp_path / "b")]) == 0
+    text = _summary_text((tmp_path / "b" / "report.html").read_text(encoding="utf-8"))
+    assert "the sensor gap is the only score of this estimate" in text
+    assert "RMS error" not in text
+
+    assert main(["report", str(est_file), "--out", str(tmp_path / "c")]) == 0
+    recorded = est.metadata["sensor_gap"]["score"]
+    text = _summary_text((tmp_path / "c" / "report.html").read_text(encoding="utf-8"))
+    assert f"to within {100 * recorded:.1f} %" in text
+
+    profile = tmp_path / "profile.txt"
+    np.savetxt(profile, np.column_stack([est.distance, road[:, 0]]), fmt="%.10g")
+    assert main(["report", str(est_file), "--reference", str(profile),
+                 "--out", str(tmp_path / "d")]) == 0
+    text = _summary_text((tmp_path / "d" / "report.html").read_text(encoding="utf-8"))
+    assert "RMS error against the reference" in text
+
+    other = tmp_path / "other.csv"
+    assert main(["simulate", "--scenario", "tractor-roll", "--length", "300",
+                 "--out", str(other)]) == 0
+    capsys.readouterr()
+    assert main(["report", str(est_file), "--measurement", str(other), "--out",
+                 str(tmp_path / "e")]) == 1
+    err = capsys.readouterr().err
+    assert "other.csv has 18001 samples" in err and "e.csv has 24001" in err
+    assert not (tmp_path / "e" / "report.html").exists()

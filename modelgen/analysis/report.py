@@ -1,14 +1,16 @@
 """One self-contained HTML report (and PNG figures) of road-profile estimates from a drive.
 
-:func:`write_report` draws the figures of :mod:`modelgen.analysis.figures` from a measurement
-and the estimates of one or more observers, writes each as PNG and writes ``report.html``: a
-single file with the figures embedded as base64 ``data:`` URIs, the accuracy metrics (computed
-elsewhere, e.g. by ``modelgen.analysis.evaluation``), the input description and the package
-versions. Nothing in the page refers to another file or to the network.
+:func:`write_report` computes what the report's readers ask first -- the IRI per segment and
+ISO 8608 class of every wheel path (:mod:`modelgen.analysis.roughness`), the accuracy against a
+reference (:mod:`modelgen.analysis.evaluation`), the truth-free sensor gap
+(:mod:`modelgen.analysis.sensor_gap`), the peak dynamic wheel loads and load transfer -- draws
+the figures, writes each as PNG and writes ``report.html`` (:mod:`modelgen.analysis.report_page`):
+one file with the figures embedded as base64 ``data:`` URIs. Nothing in the page refers to
+another file or to the network.
 
 The reference the estimates are compared with is, in order: the ``reference`` profile if given,
-else the simulator's truth if the measurement has one, else nothing (the estimates are shown
-alone and no error histogram is drawn).
+else the true road (``truth_u`` or the simulator's truth), else nothing (the estimates are shown
+with their sensor gap only and no error histogram is drawn).
 
 Road positions: a wheel ``offset`` m behind the front axle is at road position
 ``distance - offset`` (``distance`` being the front axle's travel), so all wheels' profiles,
@@ -17,8 +19,6 @@ the zoom windows and a ``reference`` profile share one road coordinate.
 
 from __future__ import annotations
 
-import base64
-import html
 import io
 import logging
 import math
@@ -39,12 +39,16 @@ from modelgen.analysis.figures import (
     plot_psd,
     plot_states,
 )
+from modelgen.analysis.iri_figure import plot_iri_segments
+from modelgen.analysis.report_page import Page, render
+from modelgen.analysis.roughness import wheel_roughness
+from modelgen.analysis.sensor_gap import DEFAULT_RUN_IN_M, SensorGap, after_run_in, sensor_gap
 from modelgen.codegen.sources import installed_versions
 from modelgen.errors import CoreError, DataError, SpecError
 from modelgen.estimation.estimate import Estimate
 from modelgen.estimation.inputs import parameters_of, vehicle_of
 from modelgen.io.atomic import atomic_open, check_writable
-from modelgen.metrics.loads import axle_pairs, tyre_forces
+from modelgen.metrics.loads import axle_load_transfer, axle_pairs, peak_load_transfer, tyre_forces
 from modelgen.metrics.spectrum import displacement_psd, resample_regular
 from modelgen.runtime.core import compiled_model
 from modelgen.world.measurement import Measurement
@@ -55,6 +59,8 @@ logger = logging.getLogger(__name__)
 
 #: The figure files, in page order, with their captions.
 FIGURES: dict[str, str] = {
+    "iri.png": "IRI per segment along each wheel's path (bars: the summary's estimate; black "
+               "line: the reference), ASTM E1926.",
     "profile.png": "Road elevation under each wheel over the road position, with zooms on the "
                    "obstacles (every sample drawn there).",
     "psd.png": "Displacement PSD per wheel (Welch, cycles/m) with the PO/MO/GO wavebands shaded "
@@ -177,7 +183,9 @@ def write_report(out_dir, measurement: Measurement, estimates: Mapping[str, Esti
                  metrics: Mapping[str, Any] | None = None,
                  reference: tuple[np.ndarray, np.ndarray] | None = None,
                  description: str = "", force: bool = False, *,
-                 windows: Sequence[Window] | None = None, params: Any = None) -> Path:
+                 windows: Sequence[Window] | None = None, params: Any = None,
+                 truth_u: np.ndarray | None = None, segment_m: float = 100.0,
+                 gaps: Mapping[str, SensorGap] | None = None) -> Path:
     """Write the figures (PNG) and a self-contained ``report.html`` into ``out_dir``.
 
     Parameters
@@ -185,13 +193,15 @@ def write_report(out_dir, measurement: Measurement, estimates: Mapping[str, Esti
     out_dir : path-like
         Output directory (created if missing).
     measurement : Measurement
-        The drive; its truth (if any) is the default reference.
+        The drive; its truth (if any) is the default reference, its sensor channels (if any)
+        give the truth-free sensor gap (:mod:`modelgen.analysis.sensor_gap`).
     estimates : mapping of str to Estimate
-        Estimates of the same measurement, by display name.
+        Estimates of the same measurement, by display name; the first is the summary's.
     metrics : mapping, optional
-        Accuracy metrics in the ``modelgen.analysis.evaluation`` JSON shape: ``{"scenario", "seed",
+        Accuracy metrics in the ``modelgen bench accuracy --json`` shape: ``{"scenario", "seed",
         "sensors", "estimators": {name: {"rms_mm", "corr", "band_db": {...},
-        "plates_err_mm": [...], "per_wheel": {...}}}}``. Shown as given.
+        "plates_err_mm": [...], "per_wheel": {...}, "sensor_gap": {...}}}}``. Default: computed
+        here for the given estimates against the reference (none without one).
     reference : (distance (M,), elevation (M, n_u)), optional
         A reference profile per wheel (m) in road position, e.g. a profilometer's.
     description : str
@@ -204,23 +214,35 @@ def write_report(out_dir, measurement: Measurement, estimates: Mapping[str, Esti
     params : str, path or ParameterSet, optional
         The vehicle's parameters (wheel positions, tyre stiffness and damping, static loads);
         default ``measurement.metadata["params"]`` or the vehicle's default set.
+    truth_u : ndarray (N, n_u), optional
+        The true road under each tyre at the measurement's samples (m), for a measurement
+        whose truth is only that (a simulated measurement file); default ``measurement.truth``.
+    segment_m : float
+        IRI segment length (m).
+    gaps : mapping of str to SensorGap, optional
+        Precomputed sensor gaps; default computed for each estimate when the measurement has
+        sensor channels.
 
     Returns
     -------
     pathlib.Path
-        The written ``report.html``. The PNGs are ``profile.png``, ``psd.png``, ``states.png``,
-        ``loads.png`` and, when there is a reference, ``errors.png``.
+        The written ``report.html``. The PNGs are ``iri.png``, ``profile.png``, ``psd.png``,
+        ``states.png``, ``loads.png`` and, when there is a reference, ``errors.png``.
     """
     started = _time.perf_counter()
     inputs, reference = _check_inputs(measurement, estimates, reference)
+    if not (segment_m > 0 and math.isfinite(segment_m)):
+        raise SpecError(f"segment length must be a positive number of m, got {segment_m!r}")
     truth = measurement.truth
-    if reference is not None:
-        x_ref, z_ref = reference
-        ref_label = "reference"
-    elif truth is not None:
-        ref_label = "truth"
-    else:
-        ref_label = None
+    if truth_u is None and truth is not None:
+        truth_u = truth.u
+    if truth_u is not None:
+        truth_u = np.asarray(truth_u, dtype=float)
+        if truth_u.shape != (len(measurement), len(inputs)):
+            raise DataError(f"the true road has shape {truth_u.shape}; expected "
+                            f"({len(measurement)}, {len(inputs)}) for inputs {inputs}")
+    ref_label = "reference" if reference is not None else "truth" if truth_u is not None \
+        else None
     names = list(FIGURES) if ref_label else [f for f in FIGURES if f != "errors.png"]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -233,17 +255,26 @@ def write_report(out_dir, measurement: Measurement, estimates: Mapping[str, Esti
     d = measurement.distance
     pos = d[:, None] - veh.offsets[None, :]
     if reference is not None:
+        x_ref, z_ref = reference
         ref_samples = np.column_stack([np.interp(pos[:, j], x_ref, z_ref[:, j], left=np.nan,
                                                  right=np.nan) for j in range(len(inputs))])
         ref_plot = (x_ref, z_ref)
-    elif truth is not None:
-        ref_samples, ref_plot = truth.u, (pos, truth.u)
+    elif truth_u is not None:
+        ref_samples, ref_plot = truth_u, (pos, truth_u)
     else:
         ref_samples = ref_plot = None
+    wheels = list(zip(inputs, veh.tracks, veh.offsets.tolist(), strict=True))
+    primary = next(iter(estimates))
+    roughness = wheel_roughness(d, estimates[primary].u, wheels, segment_m=segment_m,
+                                reference=reference if reference is not None else truth_u)
+    scores = _accuracy_of(measurement, estimates, metrics, ref_samples, wheels)
+    gaps, gap_note = _gaps_of(measurement, estimates, metrics, gaps, params)
 
-    figures = {"profile.png": plot_profiles(
+    figures = {"iri.png": plot_iri_segments(roughness, reference_label=ref_label or "",
+                                            estimate_label=primary)}
+    figures["profile.png"] = plot_profiles(
         d, {k: e.u for k, e in estimates.items()}, inputs, offsets=veh.offsets,
-        reference=ref_plot, reference_label=ref_label or "", windows=windows)}
+        reference=ref_plot, reference_label=ref_label or "", windows=windows)
     ref_psd = None
     if ref_plot is not None:
         ref_psd = [_regular_psd(ref_plot[0][:, j] if ref_plot[0].ndim == 2 else ref_plot[0],
@@ -256,27 +287,126 @@ def write_report(out_dir, measurement: Measurement, estimates: Mapping[str, Esti
             {k: e.u - ref_samples for k, e in estimates.items()}, reference_label=ref_label)
     window = _time_window(measurement, windows, inputs, veh.offsets)
     figures["states.png"] = _states_figure(measurement, estimates, veh, windows, inputs, window)
-    figures["loads.png"] = _loads_figure(measurement, estimates, veh, inputs, window)
+    forces = _estimated_forces(estimates, veh)
+    figures["loads.png"] = _loads_figure(measurement, forces, veh, inputs, window)
 
     images = {}
     for name in names:
         buffer = io.BytesIO()
         figures[name].savefig(buffer, format="png", dpi=DPI, metadata={"Software": None})
-        images[name] = buffer.getvalue()
+        images[name] = (buffer.getvalue(), FIGURES[name])
         with atomic_open(out / name, "wb", force=force) as handle:
-            handle.write(images[name])
+            handle.write(images[name][0])
         logger.info("wrote %s", out / name)
     if not description:
         description = _scenario_description(measurement)
-    extra = [["zoom windows (road position, m)",
-              "; ".join(f"{s:g} to {s + n:g} ({', '.join(w)})" for s, n, w in windows) or "none"],
-             ["states and loads window (s)", f"{window[0]:.3f} to {window[1]:.3f}"]]
-    page = _html(measurement, estimates, metrics, description, ref_label, veh, images, extra)
+    keep = after_run_in(d)
+    loads, transfer = _peak_loads(measurement, forces.get(primary), veh, inputs, keep)
+    inputs_rows, folded = _input_rows(measurement, ref_label, veh)
+    folded.insert(0, ("Figure windows", ["item", "value"], [
+        ["zoom windows (road position, m)",
+         "; ".join(f"{s:g} to {s + n:g} ({', '.join(w)})" for s, n, w in windows) or "none"],
+        ["states and loads window (s)", f"{window[0]:.3f} to {window[1]:.3f}"]]))
+    page = Page(
+        title=f"modelgen report: {measurement.metadata.get('scenario', measurement.vehicle)}",
+        description=description, reference_label=ref_label, primary=primary,
+        shown=list(estimates),
+        accuracy=scores, gaps=gaps, gap_note=gap_note, roughness=roughness, loads=loads,
+        transfer=transfer, figures=images, inputs=inputs_rows,
+        estimators=[[k, x.method, x.scheme, x.metadata.get("core")]
+                    for k, x in estimates.items()],
+        versions=package_versions(), segment_m=float(segment_m), run_in_m=DEFAULT_RUN_IN_M,
+        folded=folded)
     target = out / "report.html"
     with atomic_open(target, "w", force=force) as handle:
-        handle.write(page)
+        handle.write(render(page))
     logger.info("wrote %s in %.2f s", target, _time.perf_counter() - started)
     return target
+
+
+def _covered(measurement: Measurement, ref_samples: np.ndarray) -> slice:
+    """The longest run of samples where the reference covers every wheel (for accuracy)."""
+    ok = np.all(np.isfinite(ref_samples), axis=1)
+    if not ok.any():
+        raise DataError("the reference profile does not overlap the drive under every wheel")
+    first = int(np.argmax(ok))
+    last = len(ok) - int(np.argmax(ok[::-1]))
+    if not ok[first:last].all():
+        raise DataError("the reference profile has gaps under the drive (NaN inside)")
+    return slice(first, last)
+
+
+def _accuracy_of(measurement, estimates, metrics, ref_samples, wheels) -> dict[str, Any]:
+    """Accuracy per estimator: the given metrics, else computed against the reference."""
+    if metrics and metrics.get("estimators"):
+        return dict(metrics["estimators"])
+    if ref_samples is None:
+        return {}
+    from dataclasses import replace
+
+    from modelgen.analysis.evaluation import accuracy
+
+    part = _covered(measurement, ref_samples)
+    sub = replace(measurement, time=measurement.time[part], distance=measurement.distance[part],
+                  speed=measurement.speed[part], channels={}, truth=None)
+    out = {}
+    for name, est in estimates.items():
+        try:
+            out[name] = accuracy(est.u[part], sub, truth_u=ref_samples[part],
+                                 wheels=wheels).as_dict()
+        except DataError as exc:
+            logger.warning("no accuracy for %s against the reference: %s", name, exc)
+    return out
+
+
+def _gaps_of(measurement, estimates, metrics, gaps, params) -> tuple[dict[str, SensorGap], str]:
+    """The sensor gap per estimator: given, in the metrics, or computed from the channels."""
+    out: dict[str, SensorGap] = dict(gaps or {})
+    for name, m in ((metrics or {}).get("estimators") or {}).items():
+        if name not in out and isinstance(m, Mapping) and "sensor_gap" in m:
+            out[name] = SensorGap.from_dict(m["sensor_gap"])
+    if not measurement.channels:
+        return out, ("No sensor channels were given (modelgen report --measurement FILE): no "
+                     "truth-free sensor gap.")
+    for name, est in estimates.items():
+        if name not in out:
+            try:
+                out[name] = sensor_gap(est, measurement, params)
+            except (DataError, SpecError, CoreError) as exc:
+                logger.warning("no sensor gap for %s: %s", name, exc)
+    return out, "" if out else "No channel of the measurement could be predicted."
+
+
+def _estimated_forces(estimates, veh) -> dict[str, np.ndarray]:
+    """Tyre force (N, n_u) per estimate from its wheel states and road (none without tyres)."""
+    forces = {}
+    if veh.rows is not None:
+        rows = list(veh.rows)
+        for k, e in estimates.items():
+            road_rate = (e.zeta - veh.kt * e.u) / veh.ct  # zeta = kt u + ct u' per tyre
+            forces[k] = tyre_forces(e.q_hat[:, rows], e.qd_hat[:, rows], e.u, road_rate,
+                                    veh.kt, veh.ct, veh.static).force
+    return forces
+
+
+def _peak_loads(measurement, force, veh, inputs, keep):
+    """Per wheel (name, static N, peak |dynamic| N, true peak N or None) and per axle
+    (label, peak |LTR|, true peak |LTR| or None), past the run-in."""
+    if force is None or veh.static is None:
+        return [], []
+    truth = None if measurement.truth is None else measurement.truth.tyre_forces
+    static = np.asarray(veh.static, dtype=float)
+    dyn = np.max(np.abs(force[keep] - static), axis=0)
+    true_dyn = None if truth is None else np.max(np.abs(truth[keep] - static), axis=0)
+    loads = [(w, float(static[j]), float(dyn[j]),
+              None if true_dyn is None else float(true_dyn[j])) for j, w in enumerate(inputs)]
+    transfer = []
+    for label, a, b in axle_pairs(inputs):
+        ltr = axle_load_transfer(force[keep], [(a, b)])[:, 0]
+        true = None if truth is None else abs(peak_load_transfer(
+            axle_load_transfer(truth[keep], [(a, b)])[:, 0])[0])
+        transfer.append((label, abs(peak_load_transfer(ltr)[0]), true))
+    return loads, transfer
 
 
 def _states_figure(measurement, estimates, veh, windows, inputs, window):
@@ -294,121 +424,55 @@ def _states_figure(measurement, estimates, veh, windows, inputs, window):
                        labels, [veh.units[i] for i in cols], truth=truth, window=window)
 
 
-def _loads_figure(measurement, estimates, veh, inputs, window):
-    forces = {}
-    if veh.rows is not None:
-        rows = list(veh.rows)
-        for k, e in estimates.items():
-            road_rate = (e.zeta - veh.kt * e.u) / veh.ct  # zeta = kt u + ct u' per tyre
-            forces[k] = tyre_forces(e.q_hat[:, rows], e.qd_hat[:, rows], e.u, road_rate,
-                                    veh.kt, veh.ct, veh.static).force
+def _loads_figure(measurement, forces, veh, inputs, window):
     truth = None if measurement.truth is None else measurement.truth.tyre_forces
     return plot_loads(measurement.time, forces, inputs, truth=truth, static=veh.static,
                       axles=axle_pairs(inputs), window=window)
 
 
-# ----------------------------------------------------------------------------- HTML
-def _fmt(value: Any) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, bool | str):
-        return str(value)
-    if isinstance(value, int | np.integer):
-        return str(int(value))
-    if isinstance(value, float | np.floating):
-        return "n/a" if not math.isfinite(value) else f"{float(value):.4g}"
-    if isinstance(value, Mapping):
-        return "; ".join(f"{k}: {_fmt(v)}" for k, v in value.items())
-    if isinstance(value, Sequence | np.ndarray):
-        return ", ".join(_fmt(v) for v in value)
-    return str(value)
+# ----------------------------------------------------------------------------- input table
+#: Metadata shown elsewhere (the sample rate and speed rows, the folded tables) or not useful.
+_SHOWN_ELSEWHERE = ("vehicle", "sensors", "params", "speed_kmh", "rate_hz", "noise_sigma",
+                    "channels", "param_values", "obstacles")
 
 
-def _table(header: Sequence[str], rows: Sequence[Sequence[Any]], cls: str = "") -> str:
-    e = html.escape
-    head = "".join(f"<th>{e(h)}</th>" for h in header)
-    body = "".join("<tr>" + "".join(f"<td>{e(_fmt(c))}</td>" for c in row) + "</tr>"
-                   for row in rows)
-    attr = f' class="{e(cls)}"' if cls else ""
-    return f"<table{attr}><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>\n"
-
-
-def _metrics_html(metrics: Mapping[str, Any] | None) -> str:
-    e = html.escape
-    if not metrics or not metrics.get("estimators"):
-        return "<p>No accuracy metrics were given.</p>\n"
-    ests = metrics["estimators"]
-    bands = list(dict.fromkeys(b for m in ests.values() for b in (m.get("band_db") or {})))
-    header = ["estimator", "RMS (mm)", "correlation", *[f"{b} (dB)" for b in bands],
-              "plate errors (mm)"]
-    rows = [[name, m.get("rms_mm"), m.get("corr"),
-             *[(m.get("band_db") or {}).get(b) for b in bands], m.get("plates_err_mm")]
-            for name, m in ests.items()]
-    ctx = [f"{k}: {_fmt(metrics[k])}" for k in ("scenario", "seed", "sensors") if k in metrics]
-    parts = [f"<p>{e(', '.join(ctx))}</p>\n" if ctx else "", _table(header, rows, "metrics")]
-    wheel_rows = []
-    for name, m in ests.items():
-        for wheel, values in (m.get("per_wheel") or {}).items():
-            wheel_rows.append((name, wheel, values))
-    if wheel_rows:
-        keys = list(dict.fromkeys(k for *_, v in wheel_rows if isinstance(v, Mapping)
-                                  for k in v))
-        if keys:
-            rows = [[n, w, *[(v.get(k) if isinstance(v, Mapping) else None) for k in keys]]
-                    for n, w, v in wheel_rows]
-        else:
-            keys, rows = ["value"], [[n, w, v] for n, w, v in wheel_rows]
-        parts += ["<h3>Per wheel</h3>\n", _table(["estimator", "wheel", *keys], rows)]
-    return "".join(parts)
-
-
-def _input_rows(m: Measurement, ref_label: str | None, veh: _Vehicle) -> list[list[Any]]:
+def _input_rows(m: Measurement, ref_label: str | None, veh: _Vehicle
+                ) -> tuple[list[tuple[str, Any]], list[tuple[str, list[str], list[list[Any]]]]]:
+    """The input table's rows and the folded detail tables (parameters, channels, obstacles)."""
     meta = dict(m.metadata)
-    rows: list[list[Any]] = [["vehicle", m.vehicle], ["sensor suite", m.sensors],
-                             ["parameter set", meta.pop("params", veh.params)]]
-    rows += [["samples", len(m)], ["duration (s)", float(m.time[-1] - m.time[0])],
-             ["distance (m)", float(m.distance[-1] - m.distance[0])],
-             ["mean speed (km/h)", 3.6 * float(np.mean(m.speed))],
-             ["sample rate (Hz)", 1.0 / m.dt],
-             ["compared with", ref_label or "nothing (no truth, no reference)"]]
-    meta.pop("noise_sigma", None)
-    rows += [[k, v] for k, v in meta.items() if k not in ("vehicle", "sensors")]
-    return rows
+    rows: list[tuple[str, Any]] = [
+        ("vehicle", m.vehicle), ("sensor suite", m.sensors),
+        ("parameter set", meta.get("params", veh.params)), ("samples", len(m)),
+        ("duration (s)", f"{float(m.time[-1] - m.time[0]):.2f}"),
+        ("distance (m)", f"{float(m.distance[-1] - m.distance[0]):.1f}"),
+        ("mean speed (km/h)", f"{3.6 * float(np.mean(m.speed)):.1f}"),
+        ("sample rate (Hz)", f"{1.0 / m.dt:.6g}"),
+        ("compared with", ref_label or "nothing (no truth, no reference)")]
+    rows += [(k.replace("_", " "), v) for k, v in meta.items() if k not in _SHOWN_ELSEWHERE]
+    folded: list[tuple[str, list[str], list[list[Any]]]] = []
+    values = meta.get("param_values")
+    if isinstance(values, Mapping) and values:
+        folded.append(("Parameter values (SI units)", ["parameter", "value"],
+                       [[k, v] for k, v in values.items()]))
+    channels = meta.get("channels")
+    sigma = meta.get("noise_sigma") if isinstance(meta.get("noise_sigma"), Mapping) else {}
+    if isinstance(channels, Sequence) and channels and all(isinstance(c, Mapping)
+                                                           for c in channels):
+        folded.append(("Sensor channels", ["channel", "kind", "of / at", "noise sigma (channel "
+                                           "units)"],
+                       [[c.get("name"), c.get("kind"), c.get("of", c.get("at")),
+                         sigma.get(c.get("name"), c.get("sigma"))] for c in channels]))
+    elif sigma:
+        folded.append(("Sensor noise", ["channel", "noise sigma (channel units)"],
+                       [[k, v] for k, v in sigma.items()]))
+    obstacles = meta.get("obstacles")
+    if isinstance(obstacles, Sequence) and obstacles:
+        folded.append(("Obstacles", ["type", "start (m)", "length (m)", "height (mm)", "track"],
+                       [[o.get("type"), o.get("start"), o.get("length"),
+                         _mm_or_none(o.get("height")), o.get("track", "both")]
+                        for o in obstacles if isinstance(o, Mapping)]))
+    return rows, folded
 
 
-_STYLE = """body{font-family:sans-serif;max-width:1250px;margin:1em auto;padding:0 1em;
-color:#222}table{border-collapse:collapse;margin:.5em 0}th,td{border:1px solid #bbb;
-padding:.2em .6em;text-align:left}th{background:#eee}td{font-variant-numeric:tabular-nums}
-figure{margin:1em 0}img{max-width:100%}figcaption{color:#555}"""
-
-
-def _html(m: Measurement, estimates: Mapping[str, Estimate], metrics, description: str,
-          ref_label: str | None, veh: _Vehicle, images: Mapping[str, bytes],
-          extra: Sequence[Sequence[Any]] = ()) -> str:
-    e = html.escape
-    title = f"modelgen report: {m.metadata.get('scenario', m.vehicle)}"
-    parts = [f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
-             f"<title>{e(title)}</title>\n<style>{_STYLE}</style>\n</head>\n<body>\n"
-             f"<h1>{e(title)}</h1>\n"]
-    if description:
-        parts.append(f'<p class="description">{e(description)}</p>\n')
-    parts.append("<h2>Input</h2>\n" + _table(["item", "value"],
-                                                    [*_input_rows(m, ref_label, veh), *extra]))
-    sigma = m.metadata.get("noise_sigma")
-    if isinstance(sigma, Mapping) and sigma:
-        parts.append("<h3>Sensor noise (standard deviation, channel units)</h3>\n"
-                     + _table(["channel", "sigma"], list(sigma.items())))
-    parts.append("<h2>Estimators</h2>\n" + _table(
-        ["name", "vehicle", "method", "scheme", "core"],
-        [[k, x.vehicle, x.method, x.scheme, x.metadata.get("core")] for k, x in
-         estimates.items()]))
-    parts.append("<h2>Accuracy</h2>\n" + _metrics_html(metrics))
-    parts.append("<h2>Figures</h2>\n")
-    for name, data in images.items():
-        uri = "data:image/png;base64," + base64.b64encode(data).decode("ascii")
-        parts.append(f'<figure><img src="{uri}" alt="{e(name)}">'
-                     f"<figcaption>{e(name)}: {e(FIGURES[name])}</figcaption></figure>\n")
-    parts.append("<h2>Versions</h2>\n" + _table(["package", "version"],
-                                                list(package_versions().items())))
-    parts.append("</body>\n</html>\n")
-    return "".join(parts)
+def _mm_or_none(value: Any) -> Any:
+    return None if value is None else f"{1e3 * float(value):.2f}"

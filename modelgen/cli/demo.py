@@ -31,23 +31,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=1, help="seed of road and noise")
     p.add_argument("--sensors", default="paper", help="paper, instrumented or a sensor file "
                    "(.toml)")
+    p.add_argument("--segment", type=float, default=100.0, metavar="M",
+                   help="IRI segment length in the report, m (default 100)")
     p.add_argument("--force", action="store_true", help="replace an earlier demo's files")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the demo; returns the exit code."""
-    from modelgen.analysis.bench.accuracy import (
-        as_json,
-        available_estimators,
-        best_observer,
-        run_estimator,
-        table,
-    )
-    from modelgen.analysis.evaluation import accuracy
-    from modelgen.analysis.progress import progress
+    from modelgen.analysis.bench.accuracy import as_json, best_observer, run_estimators, table
     from modelgen.analysis.report import write_report
-    from modelgen.errors import DivergenceError
     from modelgen.estimation.estimate_files import save_estimate
     from modelgen.io.atomic import atomic_open, check_writable
     from modelgen.model.vehicle import load_model
@@ -61,17 +54,7 @@ def run(args: argparse.Namespace) -> int:
     meas = sc.simulate()
     log.info("simulated %s: %s, %.0f m at %.0f km/h, %d samples (%.1f s)", sc.name,
              sc.vehicle, sc.length_m, sc.speed_kmh, len(meas), time.perf_counter() - start)
-    results, estimates = {}, {}
-    for name in progress(available_estimators(meas), "estimators"):
-        t0 = time.perf_counter()
-        try:
-            est = run_estimator(name, meas)
-        except DivergenceError as exc:
-            results[name] = str(exc)
-            continue
-        results[name] = accuracy(est, meas)
-        results[name].metadata["seconds"] = time.perf_counter() - t0
-        estimates[name] = est
+    results, estimates = run_estimators(meas)
     best = best_observer(results)
     if best is None:
         log.error("every observer diverged")
@@ -86,7 +69,8 @@ def run(args: argparse.Namespace) -> int:
     ranked = sorted((r.rms_mm, n) for n, r in results.items()
                     if n in estimates and hasattr(estimates[n], "layout"))
     shown = {n: estimates[n] for _, n in ranked[:FIGURE_OBSERVERS]}
-    write_report(out, meas, shown, metrics, description=sc.description, force=args.force)
+    write_report(out, meas, shown, metrics, description=sc.description, force=args.force,
+                 segment_m=args.segment)
     print(table(results))
     print(f"best observer: {best}; wrote {out}/report.html, metrics.json, estimate.csv "
           f"({time.perf_counter() - start:.1f} s)")

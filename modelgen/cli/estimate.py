@@ -52,6 +52,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "what the exported package computes)")
     p.add_argument("--speed-range", default="20..130", metavar="LOW..HIGH",
                    help="with --causal: the schedule's speed range in km/h (default 20..130)")
+    p.add_argument("--score", action="store_true",
+                   help="drive the vehicle model over the estimated road and compare it with the "
+                   "measured channels: print the truth-free sensor gap per channel and record "
+                   "it in the estimate's header (the only score a real recording has)")
     p.add_argument("--out", type=Path, required=True, help="estimate file (.csv or .erd)")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.set_defaults(func=run)
@@ -103,6 +107,8 @@ def run(args: argparse.Namespace) -> int:
             label = f"{args.estimator}-{args.scheme}{' causal' if args.causal else ''}"
     except DataError as exc:  # e.g. channels the estimator needs are missing: name the file
         raise DataError(f"{where}: {exc}") from None
+    if args.score:
+        est.metadata["sensor_gap"] = _score(est, meas, params, where, label).as_dict()
     save_estimate(args.out, est, model.coordinate_units, force=args.force,
                   coordinates=model.coordinates)
     named = meas.metadata.get("params") or meas.metadata.get("params_file")
@@ -111,6 +117,28 @@ def run(args: argparse.Namespace) -> int:
              ", the vehicle's default (the measurement names none; pass --params)")
     log.info("wrote %s: %s on %d samples", args.out, label, len(meas))
     return 0
+
+
+def _score(est: object, meas: object, params: object, where: str, label: str) -> object:
+    """The sensor gap of the estimate, printed as a table (stdout)."""
+    from modelgen.analysis.sensor_gap import sensor_gap
+    from modelgen.errors import DataError
+
+    try:
+        gap = sensor_gap(est, meas, params)
+    except DataError as exc:
+        raise DataError(f"{where}: --score: {exc}") from None
+    scored = sum(c.excited for c in gap.channels.values())
+    print(f"# sensor gap of {label} (truth-free): {100 * gap.score:.2f} % = median of "
+          f"std(measured - predicted) / std(measured) over {scored} excited channel(s), after "
+          f"the first {gap.run_in_s:.2f} s")
+    print(f"{'channel':<28}{'rms_gap':>12}{'std_gap':>12}{'noise':>12}{'relative_%':>12}"
+          f"{'scored':>8}")
+    for name, c in gap.channels.items():
+        noise = f"{c.noise:12.4g}" if c.noise is not None else f"{'-':>12}"
+        print(f"{name:<28}{c.rms:12.4g}{c.std:12.4g}{noise}{100 * c.relative:12.2f}"
+              f"{'yes' if c.excited else 'no':>8}")
+    return gap
 
 
 def _progress(total: int, quiet: bool) -> object:

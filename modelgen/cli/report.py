@@ -15,15 +15,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``report`` sub-command."""
     p = subparsers.add_parser(
         "report", help="figures (PNG) and report.html for an estimate",
-        description="Draw the estimated road per tyre (m, against distance in m), its PSD "
-        "(cycles/m) with the PO/MO/GO wavebands and ISO 8608 classes, the states and the "
-        "wheel loads (N), and write one self-contained report.html. Compare with the true "
-        "road of a simulated measurement (--measurement) or a reference profile (--reference: "
-        "distance m, then one elevation column in m per tyre, or one for all).")
+        description="Write one self-contained report.html (and its figures as PNG) for an "
+        "estimate: a summary first (IRI per wheel track in m/km and its ISO 8608 class, the "
+        "roughest segment, peak dynamic wheel loads (N) and load transfer, how good the "
+        "estimate is), the IRI per segment (ASTM E1926, as `modelgen iri`), the profiles (m, "
+        "against distance in m), PSD (cycles/m), states and loads. "
+        "With --measurement (the measurement the estimate was made from) the vehicle model is "
+        "driven over the estimated road and compared with its sensor channels (the truth-free "
+        "sensor gap), and a simulated measurement's true road is the reference; --reference "
+        "is a reference profile file instead (distance m, then one elevation column in m per "
+        "tyre, or one for all).")
     p.add_argument("estimate", type=Path, help="estimate CSV written by `modelgen estimate`")
     p.add_argument("--measurement", type=Path,
-                   help="the simulated measurement CSV (its true_road_<input>_m columns)")
+                   help="the measurement file the estimate was made from (its sensor channels; "
+                   "a simulated one's true_road_<input>_m columns are the reference)")
     p.add_argument("--reference", type=Path, help="reference profile file (m)")
+    p.add_argument("--segment", type=float, default=100.0, metavar="M",
+                   help="IRI segment length, m (default 100)")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--force", action="store_true", help="replace an existing report")
     p.set_defaults(func=run)
@@ -32,38 +40,66 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Write the report; returns the exit code."""
     from modelgen.analysis.report import write_report
-    from modelgen.errors import DataError
+    from modelgen.analysis.sensor_gap import SensorGap
     from modelgen.estimation.estimate_files import load_estimate
-    from modelgen.world.measurement_files import true_road
 
     est, meas = load_estimate(args.estimate)
-    reference = None
+    reference = truth_u = None
+    gaps = {}
+    label = f"{est.method}-{est.scheme}"
     if args.measurement:
-        road = true_road(args.measurement, est.inputs)
-        if road is None or road.shape[0] != len(meas):
-            raise DataError(f"{args.measurement}: no true_road_<input>_m columns matching the "
-                            f"estimate's {len(meas)} samples")
-        reference = _in_road_position(meas, est.inputs, road)
-    elif args.reference:
+        meas, truth_u = _recording(args.measurement, args.estimate, est, meas)
+    elif isinstance(est.metadata.get("sensor_gap"), dict):  # `modelgen estimate --score`
+        gaps[label] = SensorGap.from_dict(est.metadata["sensor_gap"])
+    if args.reference:
         from modelgen.io.profile_text import read_profile
 
         prof = read_profile(args.reference)
         reference = (np.asarray(prof.distance), np.tile(np.asarray(prof.elevation)[:, None],
                                                         (1, len(est.inputs))))
-    label = f"{est.method}-{est.scheme}"
-    path = write_report(args.out, meas, {label: est}, reference=reference,
-                        description=f"estimate {args.estimate}", force=args.force)
+    path = write_report(args.out, meas, {label: est}, reference=reference, truth_u=truth_u,
+                        description=f"estimate {args.estimate}", force=args.force,
+                        segment_m=args.segment, gaps=gaps, params=_parameters(est))
     log.info("wrote %s", path)
     return 0
 
 
-def _in_road_position(meas: object, inputs: tuple[str, ...], road: np.ndarray
-                      ) -> tuple[np.ndarray, np.ndarray]:
-    """The true road per tyre on one road-position grid (each wheel's own offset removed)."""
-    from modelgen.analysis.report import _vehicle
+def _recording(path: Path, estimate_path: Path, est: object, meas: object
+               ) -> tuple[object, np.ndarray | None]:
+    """The measurement file on the estimate's time base, with the estimate's parameters, and
+    its true road (None for a recording)."""
+    from dataclasses import replace
 
-    veh = _vehicle(meas, inputs, None)  # type: ignore[arg-type]
-    grid = np.asarray(meas.distance)  # type: ignore[attr-defined]
-    out = np.column_stack([np.interp(grid, grid - off, road[:, j])
-                           for j, off in enumerate(veh.offsets)])
-    return grid, out
+    from modelgen.errors import DataError
+    from modelgen.world.measurement_files import load_measurement, true_road
+
+    rec = load_measurement(path, est.vehicle)  # type: ignore[attr-defined]
+    time = meas.time  # type: ignore[attr-defined]
+    if len(rec) != time.size or not np.allclose(rec.time, time, rtol=0, atol=1e-9 * max(
+            1.0, float(np.abs(time).max()))):
+        raise DataError(f"{path} has {len(rec)} samples from {rec.time[0]:g} s; the estimate "
+                        f"{estimate_path} has {time.size} from {time[0]:g} s: give the "
+                        "measurement the estimate was made from")
+    keys = ("params", "params_file", "param_values")
+    meta = {**rec.metadata, **{k: v for k, v in est.metadata.items()  # type: ignore[attr-defined]
+                               if k in keys}}
+    road = true_road(path, est.inputs)  # type: ignore[attr-defined]
+    return replace(rec, metadata=meta), road
+
+
+def _parameters(est: object) -> object:
+    """The parameters the estimate was made with (its header's values), or None."""
+    from modelgen.errors import SpecError
+    from modelgen.estimation.inputs import recorded_vehicle
+
+    meta = est.metadata  # type: ignore[attr-defined]
+    values = meta.get("param_values")
+    if not isinstance(values, dict):
+        return None
+    model = recorded_vehicle(meta, "the estimate")
+    name = meta.get("params")
+    try:
+        base = model.load_parameters(name if name in model.parameter_sets() else None)
+        return base.replace(**{k: float(v) for k, v in values.items()})
+    except (SpecError, TypeError, ValueError):
+        return None

@@ -86,35 +86,59 @@ def run_estimator(name: str, measurement: Any, gains: str = "auto") -> Any:
     return _observer(measurement, method, scheme, gains).run(measurement)
 
 
-def run_accuracy(measurement: Any, gains: str = "auto",
-                 estimators: list[str] | None = None) -> dict[str, Any]:
-    """Score estimators on a measurement.
+def score_estimate(estimate: Any, measurement: Any) -> Any:
+    """An estimate's :class:`~modelgen.analysis.evaluation.Accuracy` against the truth, with
+    the load-transfer accuracy (``metadata['load_transfer']``) and the truth-free sensor gap
+    (``metadata['sensor_gap']``, a :class:`~modelgen.analysis.sensor_gap.SensorGap`, None when
+    no channel can be predicted)."""
+    from modelgen.analysis.evaluation import accuracy
+    from modelgen.analysis.load_transfer import load_transfer_accuracy
+    from modelgen.analysis.sensor_gap import sensor_gap
+    from modelgen.errors import DataError
+
+    res = accuracy(estimate, measurement)
+    res.metadata["load_transfer"] = load_transfer_accuracy(estimate, measurement)
+    try:
+        res.metadata["sensor_gap"] = sensor_gap(estimate, measurement)
+    except DataError:
+        res.metadata["sensor_gap"] = None
+    return res
+
+
+def run_estimators(measurement: Any, gains: str = "auto", estimators: list[str] | None = None
+                   ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Run and score estimators on a measurement.
 
     Returns
     -------
-    dict of name to :class:`~modelgen.analysis.evaluation.Accuracy`, or to the divergence message
-    (str) for an observer that diverged. Each Accuracy's ``metadata['seconds']`` is the
-    estimator's run time (s).
+    results : dict of name to Accuracy (:func:`score_estimate`; ``metadata['seconds']`` the
+        estimator's run time, s), or to the divergence message (str) for an observer that
+        diverged
+    estimates : dict of name to the estimate, for those that did not diverge
     """
-    from modelgen.analysis.evaluation import accuracy
-    from modelgen.analysis.load_transfer import load_transfer_accuracy
-
-    names = available_estimators(measurement) if estimators is None else estimators
-    out: dict[str, Any] = {}
     from modelgen.analysis.progress import progress
 
+    names = available_estimators(measurement) if estimators is None else estimators
+    results: dict[str, Any] = {}
+    estimates: dict[str, Any] = {}
     for name in progress(names, "estimators"):
         start = time.perf_counter()
         try:
             est = run_estimator(name, measurement, gains)
         except DivergenceError as exc:
-            out[name] = str(exc)
+            results[name] = str(exc)
             continue
-        res = accuracy(est, measurement)
-        res.metadata["seconds"] = time.perf_counter() - start
-        res.metadata["load_transfer"] = load_transfer_accuracy(est, measurement)
-        out[name] = res
-    return out
+        seconds = time.perf_counter() - start
+        results[name] = score_estimate(est, measurement)
+        results[name].metadata["seconds"] = seconds
+        estimates[name] = est
+    return results, estimates
+
+
+def run_accuracy(measurement: Any, gains: str = "auto",
+                 estimators: list[str] | None = None) -> dict[str, Any]:
+    """Score estimators on a measurement: the ``results`` of :func:`run_estimators`."""
+    return run_estimators(measurement, gains, estimators)[0]
 
 
 def best_observer(results: dict[str, Any]) -> str | None:
@@ -132,8 +156,10 @@ def as_json(name: str, seed: int, sensors: str, gains: str,
         if isinstance(r, str):
             estimators[n] = {"diverged": r}
         else:
+            gap = r.metadata.get("sensor_gap")
             estimators[n] = {**r.as_dict(), "seconds": round(r.metadata.get("seconds", 0.0), 4),
-                             "load_transfer": r.metadata.get("load_transfer", {})}
+                             "load_transfer": r.metadata.get("load_transfer", {}),
+                             "sensor_gap": None if gap is None else gap.as_dict()}
     return {"scenario": name, "seed": seed, "sensors": sensors, "gains": gains,
             "best_observer": best_observer(results), "estimators": estimators}
 
@@ -144,6 +170,12 @@ def table(results: dict[str, Any]) -> str:
 
     text = summarize({n: r if not isinstance(r, str) else f"diverged: {r}"
                       for n, r in results.items()})
+    gaps = {n: r.metadata["sensor_gap"] for n, r in results.items()
+            if not isinstance(r, str) and r.metadata.get("sensor_gap") is not None}
+    if gaps:
+        text += ("\n# sensor gap (truth-free): the vehicle model over the estimated road vs the "
+                 "sensors, median of std(gap)/std(measured) over the excited channels\n"
+                 + "\n".join(f"{n:<22}{100 * g.score:8.2f} %" for n, g in gaps.items()))
     scored = {n: r.metadata["load_transfer"] for n, r in results.items()
               if not isinstance(r, str) and r.metadata.get("load_transfer")}
     if not scored:
