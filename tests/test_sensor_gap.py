@@ -10,8 +10,6 @@
 from __future__ import annotations
 
 import dataclasses
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -108,13 +106,15 @@ def test_record_round_trips(plates):
         SensorGap.from_dict({"channels": {}})
 
 
-def test_estimate_score_prints_and_records(tmp_path):
+def test_estimate_score_prints_and_records(tmp_path, capsys):
+    from modelgen.cli import main
+
     meas, est = tmp_path / "m.csv", tmp_path / "e.csv"
-    run = [sys.executable, "-m", "modelgen"]
-    subprocess.run([*run, "simulate", "--scenario", "quarter-car", "--length", "300",
-                    "--out", str(meas)], check=True, capture_output=True)
-    out = subprocess.run([*run, "estimate", str(meas), "--score", "--out", str(est)],
-                         check=True, capture_output=True, text=True).stdout
+    assert main(["simulate", "--scenario", "quarter-car", "--length", "300",
+                 "--out", str(meas)]) == 0
+    capsys.readouterr()
+    assert main(["estimate", str(meas), "--score", "--out", str(est)]) == 0
+    out = capsys.readouterr().out
     assert "sensor gap of sta-implicit" in out and "z_s_m" in out
     from modelgen.estimation.estimate_files import load_estimate
 
