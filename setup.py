@@ -7,10 +7,13 @@ compiles a user's vehicle into a core of its own. Building needs only a C compil
 CasADi nor SymPy.
 """
 
+import os
 import shutil
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
 from setuptools.command.build_py import build_py
 
 ROOT = Path(__file__).parent
@@ -36,8 +39,31 @@ class BuildPyWithCext(build_py):
         shutil.copy2(ROOT / "benchmarks" / "c_loop.c", target / "c_loop.c")
 
 
+class ParallelBuildExt(build_ext):
+    """Compile the extension's sources in parallel, one compiler per core (setuptools runs one
+    at a time within an extension; the SIMD lanes files take seconds each)."""
+
+    def build_extensions(self) -> None:
+        compiler = self.compiler
+
+        def compile_all(sources, output_dir=None, macros=None, include_dirs=None, debug=0,
+                        extra_preargs=None, extra_postargs=None, depends=None):
+            macros, objects, extra, pp_opts, build = compiler._setup_compile(
+                output_dir, macros, include_dirs, sources, depends, extra_postargs)
+            cc_args = compiler._get_cc_args(pp_opts, debug, extra_preargs)
+            todo = [obj for obj in objects if obj in build]
+            with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+                for done in [pool.submit(compiler._compile, obj, *build[obj], cc_args, extra,
+                                         pp_opts) for obj in todo]:
+                    done.result()
+            return objects
+
+        compiler.compile = compile_all
+        super().build_extensions()
+
+
 setup(
-    cmdclass={"build_py": BuildPyWithCext},
+    cmdclass={"build_py": BuildPyWithCext, "build_ext": ParallelBuildExt},
     ext_modules=[
         Extension(
             "modelgen._core",

@@ -16,6 +16,32 @@ typedef int (*mg_step_f64)(const double **arg, double **res, mg_int *iw, double 
 typedef int (*mg_step_f32)(const float **arg, float **res, mg_int *iw, float *w, int mem);
 typedef int (*mg_work)(mg_int *sz_arg, mg_int *sz_res, mg_int *sz_iw, mg_int *sz_w);
 
+/* The SIMD lanes variant of a fast function: L drives per call over structure-of-arrays buffers
+ * (element j of lane l at [j * L + l]): x (nx L), y (ny L), c (nc L) -> x_next (nx L),
+ * out (nout L); every lane equals fast() bit for bit (modelgen/codegen/emit_lanes.py). One
+ * build for the compiler's baseline instruction set and one for AVX2 (x86), picked at run time. */
+typedef void (*mg_lanes_f64)(const double *, const double *, const double *, double *, double *);
+typedef void (*mg_lanes_f32)(const float *, const float *, const float *, float *, float *);
+#define MG_LANES_F64 8
+#define MG_LANES_F32 16
+#if defined(__GNUC__) || defined(__clang__)
+#define MG_LANES_BASE(s) s##_base
+#if defined(__x86_64__) || defined(__i386__)
+#define MG_LANES_AVX2(s) s##_avx2
+#define MG_LANES_DECLARE(real, s) \
+    void s##_base(const real *, const real *, const real *, real *, real *); \
+    void s##_avx2(const real *, const real *, const real *, real *, real *);
+#else
+#define MG_LANES_AVX2(s) 0
+#define MG_LANES_DECLARE(real, s) \
+    void s##_base(const real *, const real *, const real *, real *, real *);
+#endif
+#else
+#define MG_LANES_BASE(s) 0
+#define MG_LANES_AVX2(s) 0
+#define MG_LANES_DECLARE(real, s)
+#endif
+
 typedef struct {
     const char *name;        /* "<vehicle>/<observer>/<scheme>/<variant>" */
     mg_step_f64 setup_f64, fast_f64; /* set for double variants, else 0 */
@@ -23,6 +49,8 @@ typedef struct {
     mg_work setup_work, fast_work;   /* work-vector sizes of setup and fast */
     int nx, ny, np, nc, nout; /* state, measurement, parameter, setup-result, output lengths */
     const char *layout_hash; /* sha256 of the layout's names, checked by the Python side */
+    mg_lanes_f64 lanes_f64_base, lanes_f64_avx2; /* or 0: no lanes variant */
+    mg_lanes_f32 lanes_f32_base, lanes_f32_avx2;
 } mg_entry;
 
 /* The model of a vehicle: out = [M, B, K (n_q x n_q each), C, D (n_q x n_u each), static tyre

@@ -268,13 +268,133 @@ release2:
     Py_RETURN_NONE;
 }
 
-static PyObject *entry_info(const mg_entry *e) {
-    return Py_BuildValue("{s:s,s:i,s:i,s:i,s:i,s:i,s:s,s:s}", "name", e->name, "nx", e->nx,
-                         "ny", e->ny, "np", e->np, "nc", e->nc, "nout", e->nout, "layout_hash",
-                         e->layout_hash, "precision", e->fast_f64 ? "double" : "float");
+#include "mg_lanes_loop.h"
+
+PyDoc_STRVAR(run_lanes_doc,
+"run_lanes(name, x0, Y, p, dt, X, OUT)\n--\n\n"
+"Run the observer `name` over G groups of L drives of N samples each with its SIMD lanes\n"
+"variant (L = info(name)['lanes']), every array in the lanes layout (element j of lane l at\n"
+"[..., j, l]): x0 (G, nx, L), Y (G, N, ny, L), p (G L, np), dt (G L, 1) s; fills\n"
+"X (G, N, nx, L) and OUT (G, N, nout, L). Lane l of group g equals run() of that drive bit\n"
+"for bit. Arrays float64, C-contiguous, finite; X and OUT writable and sharing no memory\n"
+"with each other or the inputs. ValueError when the observer has no lanes variant.");
+
+/* A C-contiguous float64 buffer of exactly the given shape (ndim <= 4). */
+static int get_shaped(PyObject *obj, const char *arg, int ndim, const Py_ssize_t *shape,
+                      int writable, Py_buffer *view) {
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, view, flags) != 0) {
+        PyErr_Clear();
+        PyErr_Format(PyExc_TypeError, "argument '%s' must be a %sC-contiguous float64 array",
+                     arg, writable ? "writable " : "");
+        return -1;
+    }
+    int ok = view->format && strcmp(view->format, "d") == 0 && view->ndim == ndim;
+    for (int i = 0; ok && i < ndim; ++i) ok = view->shape[i] == shape[i];
+    if (!ok) {
+        char want[96];
+        int at = 0;
+        for (int i = 0; i < ndim && at < 80; ++i)
+            at += snprintf(want + at, sizeof want - (size_t)at, i ? ", %zd" : "%zd", shape[i]);
+        PyErr_Format(PyExc_ValueError, "argument '%s' must be float64 of shape (%s)", arg,
+                     want);
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
 }
 
-PyDoc_STRVAR(info_doc, "info(name) -> dict\n--\n\nDimensions and layout hash of one observer.");
+static PyObject *core_run_lanes(PyObject *self, PyObject *args) {
+    PyObject *oname, *ox0, *oY, *op, *odt, *oX, *oOUT;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "OOOOOOO:run_lanes", &oname, &ox0, &oY, &op, &odt, &oX, &oOUT))
+        return NULL;
+    const char *name = str_arg(oname, "name");
+    const mg_entry *e = name ? find_entry(name) : NULL;
+    if (!e) return NULL;
+    if (!mg_lanes_isa(e))
+        return PyErr_Format(PyExc_ValueError, "observer '%s' has no SIMD lanes variant (a baked "
+                            "variant, or a compiler without vector extensions): use run()", name);
+    const Py_ssize_t L = mg_lanes_of(e);
+    Py_buffer probe, bx0, bY, bp, bdt, bX, bOUT;
+    if (PyObject_GetBuffer(oY, &probe, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
+        PyErr_Clear();
+        return PyErr_Format(PyExc_TypeError, "argument 'Y' must be a C-contiguous float64 array");
+    }
+    Py_ssize_t G = probe.ndim == 4 ? probe.shape[0] : -1, N = G > 0 ? probe.shape[1] : -1;
+    PyBuffer_Release(&probe);
+    if (G < 1 || N < 1)
+        return PyErr_Format(PyExc_ValueError, "argument 'Y' must be (G, N, %d, %zd): G >= 1 "
+                            "groups of %zd drives, N >= 1 samples", e->ny, L, L);
+    const Py_ssize_t D = G * L;
+    Py_ssize_t s_x0[] = {G, e->nx, L}, s_Y[] = {G, N, e->ny, L}, s_p[] = {D, e->np};
+    Py_ssize_t s_dt[] = {D, 1}, s_X[] = {G, N, e->nx, L}, s_OUT[] = {G, N, e->nout, L};
+    if (get_shaped(ox0, "x0", 3, s_x0, 0, &bx0)) return NULL;
+    if (get_shaped(oY, "Y", 4, s_Y, 0, &bY)) goto r1;
+    if (get_shaped(op, "p", 2, s_p, 0, &bp)) goto r2;
+    if (get_shaped(odt, "dt", 2, s_dt, 0, &bdt)) goto r3;
+    if (get_shaped(oX, "X", 4, s_X, 1, &bX)) goto r4;
+    if (get_shaped(oOUT, "OUT", 4, s_OUT, 1, &bOUT)) goto r5;
+    const double *dts = bdt.buf;
+    for (Py_ssize_t d = 0; d < D; ++d)
+        if (!(dts[d] > 0.0) || !isfinite(dts[d])) {
+            PyErr_Format(PyExc_ValueError, "dt[%zd] must be a finite positive number of "
+                         "seconds", d);
+            goto r6;
+        }
+    if (check_finite_rows(bx0.buf, G, e->nx * L, "x0") ||
+        check_finite_rows(bp.buf, D, e->np, "p") ||
+        check_finite_rows(bY.buf, G * N, e->ny * L, "Y")) goto r6;
+    if (check_disjoint(&bX, "X", &bx0, "x0") || check_disjoint(&bX, "X", &bY, "Y") ||
+        check_disjoint(&bX, "X", &bp, "p") || check_disjoint(&bX, "X", &bdt, "dt") ||
+        check_disjoint(&bOUT, "OUT", &bx0, "x0") || check_disjoint(&bOUT, "OUT", &bY, "Y") ||
+        check_disjoint(&bOUT, "OUT", &bp, "p") || check_disjoint(&bOUT, "OUT", &bdt, "dt") ||
+        check_disjoint(&bOUT, "OUT", &bX, "X")) goto r6;
+    {
+        work_t m;
+        if (work_alloc(e, &m)) goto r6;
+        size_t per_lane = (size_t)(2 * e->nx + e->ny + (e->nc > 0 ? e->nc : 1) + e->nout);
+        void *buf = calloc(per_lane * (size_t)L, e->fast_f64 ? sizeof(double) : sizeof(float));
+        int status = -2;
+        if (buf) {
+            Py_BEGIN_ALLOW_THREADS
+            status = mg_lanes_run(e, &m, buf, G, N, bx0.buf, bY.buf, bp.buf, bdt.buf, bX.buf,
+                                  bOUT.buf);
+            Py_END_ALLOW_THREADS
+        }
+        free(buf);
+        work_free(&m);
+        if (status == -2) PyErr_NoMemory();
+        else if (status) PyErr_Format(PyExc_RuntimeError, "observer '%s': setup failed", name);
+    }
+r6:
+    PyBuffer_Release(&bOUT);
+r5:
+    PyBuffer_Release(&bX);
+r4:
+    PyBuffer_Release(&bdt);
+r3:
+    PyBuffer_Release(&bp);
+r2:
+    PyBuffer_Release(&bY);
+r1:
+    PyBuffer_Release(&bx0);
+    if (PyErr_Occurred()) return NULL;
+    Py_RETURN_NONE;
+}
+
+static PyObject *entry_info(const mg_entry *e) {
+    const char *isa = mg_lanes_isa(e);
+    return Py_BuildValue("{s:s,s:i,s:i,s:i,s:i,s:i,s:s,s:s,s:i,s:z}", "name", e->name,
+                         "nx", e->nx, "ny", e->ny, "np", e->np, "nc", e->nc, "nout", e->nout,
+                         "layout_hash", e->layout_hash, "precision",
+                         e->fast_f64 ? "double" : "float", "lanes", isa ? mg_lanes_of(e) : 0,
+                         "lanes_isa", isa);
+}
+
+PyDoc_STRVAR(info_doc, "info(name) -> dict\n--\n\nDimensions and layout hash of one observer, and "
+"its SIMD lanes: 'lanes' (L drives per call, 0 without a lanes variant) and 'lanes_isa'\n"
+"('avx2', 'sse2' or 'base': the instruction set run_lanes uses on this CPU, or None).");
 
 static PyObject *core_info(PyObject *self, PyObject *arg) {
     (void)self;
@@ -471,6 +591,7 @@ static PyMethodDef methods[] = {
     {"truth_names", core_truth_names, METH_NOARGS, "truth_names() -> list of str"},
     {"model", core_model, METH_VARARGS, model_doc},
     {"run", core_run, METH_VARARGS, run_doc},
+    {"run_lanes", core_run_lanes, METH_VARARGS, run_lanes_doc},
     {"info", core_info, METH_O, info_doc},
     {"names", core_names, METH_NOARGS, names_doc},
     {NULL, NULL, 0, NULL},

@@ -73,7 +73,8 @@ def objects(cc, tmp_path_factory):
     out = tmp_path_factory.mktemp("objects")
     jobs = []
     for i, source in enumerate(sources()):
-        flags = STRICT + BUILD + (FLOAT_ONLY if source.stem.endswith("_f32") else [])
+        single = source.stem.removesuffix("_lanes").endswith("_f32")
+        flags = STRICT + BUILD + (FLOAT_ONLY if single else [])
         jobs.append((source, out / f"{i:03d}_{source.stem}.o", flags))
     errors = compile_all(cc, jobs)
     failed = {src: errors[obj] for src, obj, _ in jobs if errors[obj]}

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 from modelgen import __version__
 from modelgen.codegen.casadi_model import casadi_model
+from modelgen.codegen.emit_lanes import LaneSupportError, emit_lanes_body, lanes_wrapper
 from modelgen.codegen.observers.step import function_name, step_function
 from modelgen.codegen.sources import PACKAGE_DIR, PINNED, inputs_hash
 from modelgen.codegen.truth import COMPILED_SUBSTEPS, truth_functions
@@ -133,6 +134,36 @@ def floatize(source: str) -> str:
     source = re.sub(pattern, r"\1f(", source)
     number = r"(?<![\w.])(\d+\.\d*(?:e[+-]?\d+)?|\.\d+(?:e[+-]?\d+)?)(?![\w.])"
     return re.sub(number, r"\1f", source)
+
+
+#: CasADi's scalar helpers as written (file-scope functions: with -fPIC and semantic interposition
+#: every call stays a call) and what replaces them: static inline, min/max as selects.
+_HELPER = re.compile(r"\ncasadi_real (casadi_\w+)\(casadi_real x(?:, casadi_real y)?\) \{"
+                     r"(?: return [^\n]*\}|\n(?:[^\n]*\n)*?\})\n")
+_INLINE_HELPERS = {
+    "casadi_sq": "x*x;",
+    # C99 fmax/fmin: a NaN argument loses to a number; equal to glibc's on every special case
+    # (+-0 ties give y, infinities, NaN in either or both places; tests/test_codegen_inline.py)
+    "casadi_fmax": "(x > y || y != y) ? x : y;",
+    "casadi_fmin": "(x < y || y != y) ? x : y;",
+    "casadi_fabs": "fabs(x);",
+    "casadi_sign": "x<0 ? -1 : x>0 ? 1 : x;",
+}
+
+
+def inline_helpers(source: str) -> str:
+    """CasADi's scalar helpers (sq, fmax, fmin, fabs, sign) as ``static inline`` functions, fmax
+    and fmin as NaN-correct selects instead of libm calls: the compiler inlines them (about 40
+    calls per full-car sample otherwise) and can vectorize a loop over them. Same values, bit
+    for bit. Other helpers are left as CasADi wrote them."""
+    def replace(match: re.Match[str]) -> str:
+        name = match.group(1)
+        body = _INLINE_HELPERS.get(name)
+        if body is None:
+            return match.group(0)
+        args = "casadi_real x, casadi_real y" if "fm" in name else "casadi_real x"
+        return f"\nstatic inline casadi_real {name}({args}) {{ return {body} }}\n"
+    return _HELPER.sub(replace, source)
 
 
 def quiet_unused(source: str) -> str:
@@ -268,7 +299,7 @@ def _render_observer(model: VehicleModel, t: Target, out: VehicleFiles,
     cg = _codegen(t.stem, real)
     for function in (f, setup, fast):
         cg.add(function)  # type: ignore[attr-defined]
-    body = quiet_unused(cg.dump())  # type: ignore[attr-defined]
+    body = inline_helpers(quiet_unused(cg.dump()))  # type: ignore[attr-defined]
     if t.precision == "f32":
         body = floatize(body)
     out_names = [n for _, names in layout.outputs for n in names]
@@ -281,10 +312,33 @@ def _render_observer(model: VehicleModel, t: Target, out: VehicleFiles,
         out.prototypes += _prototypes(f"{t.symbol}_{part}", real)
     pair = f"{t.symbol}_setup, {t.symbol}_fast"
     f64, f32 = (pair, "0, 0") if real == "double" else ("0, 0", pair)
+    lanes = _render_lanes(t, fast, out, found, model)
+    lanes64, lanes32 = (lanes, "0, 0") if real == "double" else ("0, 0", lanes)
     out.entries.append(
         f'    {{"{t.registry_name}", {f64}, {f32}, {t.symbol}_setup_work, '
         f"{t.symbol}_fast_work, {layout.nx}, {layout.ny}, {n_p}, "
-        f'{setup.size1_out(0)}, {len(out_names)}, "{layout.layout_hash()}"}},')  # type: ignore
+        f'{setup.size1_out(0)}, {len(out_names)}, "{layout.layout_hash()}", '
+        f"{lanes64}, {lanes32}}},")  # type: ignore
+
+
+def _render_lanes(t: Target, fast: object, out: VehicleFiles, found: dict[str, str],
+                  model: VehicleModel) -> str:
+    """The SIMD lanes variant of a run-time-parameter target (``.inc`` and ``.c``) and its
+    registry pointers ("0, 0" for a baked target or an operation without a lanes form)."""
+    if t.baked:
+        return "0, 0"
+    try:
+        body, _ = emit_lanes_body(fast, t.symbol, t.precision)
+    except LaneSupportError:
+        return "0, 0"
+    banner = _banner(t, "c", out.digest, model, found).replace(
+        f"{t.stem}.c:", f"{t.stem}_lanes.c: SIMD lanes (one drive per lane) of the")
+    out.files[f"{t.stem}_lanes.inc"] = banner.replace("_lanes.c:", "_lanes.inc:") + body
+    out.files[f"{t.stem}_lanes.c"] = lanes_wrapper(t.stem, t.precision, banner)
+    real = "float" if t.precision == "f32" else "double"
+    name = f"{t.symbol}_fast_lanes"
+    out.prototypes.append(f"MG_LANES_DECLARE({real}, {name})")
+    return f"MG_LANES_BASE({name}), MG_LANES_AVX2({name})"
 
 
 def _render_truth(model: VehicleModel, nonlinear: bool, out: VehicleFiles,
@@ -309,7 +363,7 @@ def _render_truth(model: VehicleModel, nonlinear: bool, out: VehicleFiles,
         f'    {{"{model.name}/{kind}", {step.name()}, {step.name()}_work, {outputs.name()}, '
         f"{outputs.name()}_work, {len(model.coordinates)}, {len(model.inputs)}, "
         f"{len(model.parameter_names)}, {outputs.size1_out(0)}}},")
-    out.files[f"{stem}.c"] = banner + quiet_unused(cg.dump())  # type: ignore[attr-defined]
+    out.files[f"{stem}.c"] = banner + inline_helpers(quiet_unused(cg.dump()))  # type: ignore
 
 
 def _render_model(model: VehicleModel, out: VehicleFiles, found: dict[str, str]) -> None:
@@ -333,7 +387,7 @@ def _render_model(model: VehicleModel, out: VehicleFiles, found: dict[str, str])
     n_q, n_u = len(model.coordinates), len(model.inputs)
     out.models.append(f'    {{"{model.name}", {symbol}, {symbol}_work, {n_q}, {n_u}, '
                       f"{len(model.parameter_names)}, {values.shape[0]}}},")
-    out.files[f"{model.name}_model.c"] = banner + quiet_unused(cg.dump())  # type: ignore
+    out.files[f"{model.name}_model.c"] = banner + inline_helpers(quiet_unused(cg.dump()))  # type: ignore
 
 
 def registry(parts: Iterable[VehicleFiles]) -> str:

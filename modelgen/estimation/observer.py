@@ -13,7 +13,7 @@ Runtime path: imports neither SymPy nor CasADi (the oracle does, through the mod
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -290,6 +290,81 @@ class Observer:
                 progress(start + len(X))
             X, OUT = np.vstack(states), np.vstack(outs)
         return self._estimate(measurement, X, OUT, check, design, sensors)
+
+    def run_many(self, measurements: Sequence[Measurement], check: bool = True
+                 ) -> list[Estimate]:
+        """Estimate several drives at once with the core's SIMD lanes (one drive per lane).
+
+        Each drive is prepared as :meth:`run` prepares it (its measured coordinates, its own
+        gain design unless the observer was built with ``dt`` and ``speed``, its start state);
+        drives of equal length then run together, ``info(...)['lanes']`` per call of the lanes
+        variant (a short last group is filled with copies that are dropped; a last group of
+        one runs alone). Every estimate equals :meth:`run` on its drive bit for bit. A variant
+        without lanes (baked) runs drive by drive.
+
+        Parameters
+        ----------
+        measurements : sequence of Measurement
+            Drives of this observer's vehicle, any lengths.
+        check : bool
+            As for :meth:`run`, per drive.
+
+        Returns
+        -------
+        list of Estimate
+            In the order given. The arrays of the drives run in lanes are strided views into
+            one block per length, in the lanes layout (no copy per drive).
+        """
+        lanes = int(self.core.info(self.core_name).get("lanes") or 0)
+        if not lanes:
+            return [self.run(m, check=check) for m in measurements]
+        prepared = []
+        for m in measurements:
+            Y, sensors = self._measured(m)
+            design = self._design_for(m)
+            p = self.parameter_vector(design["gains"], design["speed_mps"])
+            dt = self._sample_time(m, design)
+            prepared.append((check_measurements(self.layout, Y), sensors, design, p, dt))
+        by_length: dict[int, list[int]] = {}
+        for i, (Y, *_) in enumerate(prepared):
+            by_length.setdefault(len(Y), []).append(i)
+        out: list[Estimate | None] = [None] * len(prepared)
+        for drives in by_length.values():
+            # a lone drive costs less alone than with L - 1 padding lanes
+            grouped = drives if len(drives) % lanes != 1 else drives[:-1]
+            for i in set(drives) - set(grouped):
+                Y, sensors, design, p, dt = prepared[i]
+                X, OUT = self.run_arrays(Y, p, dt)
+                out[i] = self._estimate(measurements[i], X, OUT, check, design, sensors)
+            if grouped:
+                views = self._run_lanes([prepared[i] for i in grouped], lanes)
+                for i, (X, OUT) in zip(grouped, views, strict=True):
+                    _, sensors, design, _, _ = prepared[i]
+                    out[i] = self._estimate(measurements[i], X, OUT, check, design, sensors)
+        return out  # type: ignore[return-value]
+
+    def _run_lanes(self, drives: list[tuple[Any, ...]], lanes: int
+                   ) -> list[tuple[Array, Array]]:
+        """States and outputs of equal-length drives (Y, sensors, design, p, dt) by the lanes
+        variant: views (N, n_x) and (N, n_out) into one block in the lanes layout."""
+        groups = -(-len(drives) // lanes)
+        padded = drives + [drives[-1]] * (groups * lanes - len(drives))  # dropped afterwards
+        n, ny = padded[0][0].shape
+
+        def lanes_layout(rows: Array) -> Array:  # (G L, ...) -> (G, ..., L)
+            a = rows.reshape(groups, lanes, *rows.shape[1:])
+            return np.ascontiguousarray(np.moveaxis(a, 1, -1))
+
+        Y = lanes_layout(np.stack([d[0] for d in padded]))
+        x0 = lanes_layout(np.stack([self.initial_state(d[0][0]) for d in padded]))
+        p = np.ascontiguousarray(np.stack([np.asarray(d[3], np.float64) for d in padded]))
+        dt = np.array([[d[4]] for d in padded], dtype=np.float64)
+        n_out = sum(len(names) for _, names in self.layout.outputs)
+        X = np.empty((groups, n, self.layout.nx, lanes))
+        OUT = np.empty((groups, n, n_out, lanes))
+        self.core.run_lanes(self.core_name, x0, Y, p, dt, X, OUT)
+        return [(X[k // lanes, :, :, k % lanes], OUT[k // lanes, :, :, k % lanes])
+                for k in range(len(drives))]
 
     def stream(self, pieces: Iterable[Measurement], check: bool = True) -> Iterator[Estimate]:
         """Estimate a drive given as consecutive pieces, one estimate per piece.

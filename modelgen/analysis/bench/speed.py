@@ -6,9 +6,15 @@ running the same generated step function over the same samples are timed, each t
 
 ``extension_run``    ``modelgen._core.run`` over N samples (the batch call ``Observer`` makes),
                      alternating with the C loop so both see the same machine state.
+``extension_lanes``  ``modelgen._core.run_lanes`` over L drives of N / L samples (shifted copies
+                     of the samples), ns per sample-lane, every state and output written: the
+                     SIMD lanes variant a fleet batch runs (``Observer.run_many``).
 ``c_loop``           a plain C loop (``benchmarks/c_loop.c``) over the same generated file,
                      compiled now with the extension's flags (Python's CFLAGS and CCSHARED, then
                      cext/flags.txt) and timed inside C: the floor.
+``c_loop_legacy``    the same C loop over the file as the generator wrote it before its helpers
+                     were inlined (exported ``casadi_fmax/fmin/sq/fabs/sign`` functions, libm
+                     fmin/fmax): the baseline of the inlining.
 ``casadi_vm``        the CasADi Function's ``mapaccum`` over the samples, in CasADi's virtual
                      machine (inputs converted to DM before timing).
 ``numpy_oracle``  the NumPy oracle's step (:mod:`modelgen.observers.oracle`), one Python call
@@ -63,6 +69,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--observer", action="append", metavar="METHOD/SCHEME",
                         help="only these (repeatable), e.g. sta/implicit; default all")
     parser.add_argument("--repeat", type=int, default=5, help="best of this many (default 5)")
+    parser.add_argument("--precision", choices=("f64", "f32"), default="f64",
+                        help="the double (default) or float variants")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
     parser.set_defaults(func=run)
 
@@ -81,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         if getattr(args, flag) < 1:
             raise SpecError(f"--{flag.replace('_', '-')} must be >= 1")
     results = measure(args.vehicle, observers, args.samples, args.vm_samples,
-                      args.oracle_samples, args.repeat)
+                      args.oracle_samples, args.repeat, args.precision)
     print(json.dumps(results, indent=2) if args.json else table(results))
     return 0
 
@@ -141,6 +149,33 @@ def observer_source(vehicle: str, symbol: str, workdir: Path) -> Path:
 
 
 
+#: The generated helpers as the generator wrote them before inlining (exported functions, libm
+#: fmin/fmax), from which :func:`legacy_source` rebuilds the baseline file.
+_LEGACY_HELPERS = {
+    "casadi_sq": "casadi_real casadi_sq(casadi_real x) { return x*x;}",
+    "casadi_fmax": "casadi_real casadi_fmax(casadi_real x, casadi_real y) { return fmax(x, y); }",
+    "casadi_fmin": "casadi_real casadi_fmin(casadi_real x, casadi_real y) { return fmin(x, y); }",
+    "casadi_fabs": "casadi_real casadi_fabs(casadi_real x) { return fabs(x); }",
+    "casadi_sign": "casadi_real casadi_sign(casadi_real x) { return x<0 ? -1 : x>0 ? 1 : x;}",
+}
+
+
+def legacy_source(source: Path, workdir: Path) -> Path:
+    """The generated file with its helpers as before inlining: the benchmark's baseline."""
+    import re
+
+    text = source.read_text(encoding="utf-8")
+    single = source.stem.endswith("_f32")
+    for name, legacy in _LEGACY_HELPERS.items():
+        if single:  # the float file called the float functions
+            legacy = re.sub(r"\b(fmax|fmin|fabs)\(", r"\1f(", legacy)
+        text = re.sub(rf"static inline casadi_real {name}\([^)]*\) \{{[^\n]*\}}", legacy,
+                      text)
+    out = workdir / f"{source.stem}_legacy.c"
+    out.write_text(text, encoding="utf-8")
+    return out
+
+
 def build_flags() -> list[str]:
     """The extension's compile flags: Python's CFLAGS and CCSHARED, then ``cext/flags.txt``."""
     from modelgen.codegen.compile import compile_flags
@@ -179,12 +214,18 @@ def c_loop_library(symbol: str, source: Path, workdir: Path, single: bool) -> ct
 
 
 def time_c_loop(lib: ctypes.CDLL, x0, Y, p, dt, X, OUT, nc: int, repeat: int) -> float:
-    """Best of ``repeat`` C loops over Y (N, ny) into X (N, nx) and OUT (N, nout), ns/sample."""
-    ptr = ctypes.POINTER(ctypes.c_double)
-    args = [a.ctypes.data_as(ptr) for a in (x0, Y, p)]
+    """Best of ``repeat`` C loops over Y (N, ny) into X (N, nx) and OUT (N, nout), ns/sample.
+
+    The arrays' dtype (float64, or float32 for a float library) sets the C types; the inputs
+    are converted to it first, as the extension's float run converts them."""
+    single = X.dtype == np.float32
+    real = ctypes.c_float if single else ctypes.c_double
+    ptr = ctypes.POINTER(real)
+    inputs = [np.ascontiguousarray(a, dtype=X.dtype) for a in (x0, Y, p)]
+    args = [a.ctypes.data_as(ptr) for a in inputs]
     best = np.inf
     for _ in range(repeat):
-        elapsed = lib.mg_c_loop(*args, ctypes.c_double(dt), ctypes.c_longlong(len(Y)),
+        elapsed = lib.mg_c_loop(*args, real(dt), ctypes.c_longlong(len(Y)),
                                 X.shape[1], Y.shape[1], OUT.shape[1], nc,
                                 X.ctypes.data_as(ptr), OUT.ctypes.data_as(ptr))
         if elapsed < 0:
@@ -204,7 +245,7 @@ def _best(fn, repeat: int) -> float:
 
 
 def measure(vehicle: str, observers: list[str], n: int, n_vm: int, n_ref: int,
-            repeat: int) -> dict[str, Any]:
+            repeat: int, precision: str = "f64") -> dict[str, Any]:
     """Every timing of every observer, ns per sample, with the ratios and the goals.
 
     Parameters
@@ -216,6 +257,8 @@ def measure(vehicle: str, observers: list[str], n: int, n_vm: int, n_ref: int,
         Samples of the batch run and C loop, of CasADi's VM, of the NumPy oracle.
     repeat : int
         Each timing is the best of this many runs.
+    precision : {"f64", "f32"}
+        The variants timed (the CasADi VM and the oracle compute in double either way).
 
     Returns
     -------
@@ -225,18 +268,20 @@ def measure(vehicle: str, observers: list[str], n: int, n_vm: int, n_ref: int,
     Y, dt, speed = samples(vehicle, max(n, n_vm, n_ref))
     results: dict[str, Any] = {"vehicle": vehicle, "samples": n, "vm_samples": n_vm,
                                "oracle_samples": n_ref, "repeat": repeat,
-                               "c_flags": build_flags(), "goals": GOALS, "observers": {}}
+                               "precision": precision, "c_flags": build_flags(),
+                               "goals": GOALS, "observers": {}}
     with tempfile.TemporaryDirectory(prefix="modelgen-bench-") as tmp:
         for name in observers:
             method, _, scheme = name.partition("/")
             results["observers"][name] = measure_observer(
-                vehicle, method, scheme, Y, dt, speed, (n, n_vm, n_ref), repeat, Path(tmp))
+                vehicle, method, scheme, Y, dt, speed, (n, n_vm, n_ref), repeat, Path(tmp),
+                precision)
     return results
 
 
 def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: float,
                      speed: float, counts: tuple[int, int, int], repeat: int,
-                     workdir: Path) -> dict[str, Any]:
+                     workdir: Path, precision: str = "f64") -> dict[str, Any]:
     """The five timings of one observer (ns per sample), its ratios and operation counts."""
     from modelgen.codegen.observers.step import step_function, vm_runner
     from modelgen.estimation.observer import Observer
@@ -244,21 +289,29 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
     from modelgen.observers.oracle import step as oracle_step
 
     n, n_vm, n_ref = counts
-    ob = Observer(vehicle, method, scheme, dt=dt, speed=speed)
+    ob = Observer(vehicle, method, scheme, dt=dt, speed=speed, precision=precision)
     _core = ob.core
     info = _core.info(ob.core_name)
     p = ob.parameter_vector(ob.design(dt, speed)["gains"], speed)
     Yn = Y[:n]
     x0 = ob.initial_state(Yn[0])
     X, OUT = np.empty((n, info["nx"])), np.empty((n, info["nout"]))
-    ns: dict[str, float | None] = {"extension_run": np.inf, "c_loop": None}
+    ns: dict[str, float | None] = {"extension_run": np.inf, "c_loop": None,
+                                   "c_loop_legacy": None, "extension_lanes": None}
     f = step_function(vehicle, method, scheme)
-    source = observer_source(vehicle, f.name(), workdir)
-    lib = None
+    single = precision == "f32"
+    symbol = f.name() + ("_f32" if single else "")
+    source = observer_source(vehicle, symbol, workdir)
+    lib = legacy = None
     if C_LOOP.is_file() and source.is_file():
-        lib = c_loop_library(f.name(), source, workdir, single=False)
-        Xc, OUTc = np.zeros_like(X), np.zeros_like(OUT)
-        ns["c_loop"] = np.inf
+        lib = c_loop_library(symbol, source, workdir, single=single)
+        legacy_dir = workdir / "legacy"
+        legacy_dir.mkdir(exist_ok=True)
+        legacy = c_loop_library(symbol, legacy_source(source, legacy_dir), legacy_dir,
+                                single=single)
+        real = np.float32 if single else np.float64
+        Xc, OUTc = np.zeros(X.shape, real), np.zeros(OUT.shape, real)
+        ns["c_loop"] = ns["c_loop_legacy"] = np.inf
     X.fill(0.0)  # touch every page before timing
     OUT.fill(0.0)
     # The batch run and the C loop alternate, so that both see the same machine state.
@@ -268,8 +321,13 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
         if lib is not None:
             ns["c_loop"] = min(ns["c_loop"],
                                time_c_loop(lib, x0, Yn, p, dt, Xc, OUTc, info["nc"], 1))
+            ns["c_loop_legacy"] = min(ns["c_loop_legacy"], time_c_loop(
+                legacy, x0, Yn, p, dt, Xc, OUTc, info["nc"], 1))
     if lib is not None and not (np.array_equal(Xc, X) and np.array_equal(OUTc, OUT)):
         raise RuntimeError(f"{ob.core_name}: the C loop and the extension disagree")
+    lanes = info.get("lanes", 0)
+    if lanes:
+        ns["extension_lanes"] = _time_lanes(ob, info, Yn, p, dt, X, OUT, repeat)
 
     Yv = Y[:n_vm]
     ns["casadi_vm"] = _best(vm_runner(f, ob.initial_state(Yv[0]), Yv, p, dt), repeat) / n_vm * 1e9
@@ -295,26 +353,82 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
     ns["python_step"] = _best(per_call, repeat) / n_py * 1e9
     ext = ns["extension_run"]
     ratios = {"extension_vs_c_loop": ext / ns["c_loop"] if ns["c_loop"] else None,
+              "c_loop_legacy_vs_c_loop": (ns["c_loop_legacy"] / ns["c_loop"]
+                                          if ns["c_loop"] else None),
+              "extension_vs_lanes": ext / ns["extension_lanes"] if lanes else None,
               "casadi_vm_vs_extension": ns["casadi_vm"] / ext,
               "numpy_oracle_vs_extension": ns["numpy_oracle"] / ext,
               "python_step_vs_extension": ns["python_step"] / ext}
-    n_c, fast_ops = _split_counts(f)
+    n_c, fast_ops, lane_ops = _split_counts(f)
     return {"ns_per_sample": ns, "ratios": ratios, "ops_per_step": f.n_instructions(),
-            "ops_per_fast_step": fast_ops, "setup_values": n_c}
+            "ops_per_fast_step": fast_ops, "setup_values": n_c,
+            "lanes": {"L": lanes, "isa": info.get("lanes_isa"), "ops_per_sample_lane": lane_ops,
+                      "floor_ns": _floor_ns(lane_ops, lanes)}}
 
 
-def _split_counts(f: Any) -> tuple[int, int]:
+def _time_lanes(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt: float,
+                X: np.ndarray, OUT: np.ndarray, repeat: int) -> float:
+    """Best of ``repeat`` run_lanes over L drives of len(Y) // L samples (shifted copies of Y,
+    in the lanes layout), ns per sample-lane; lane 0 (the first rows of Y) must equal the
+    scalar run's bits."""
+    lanes = info["lanes"]
+    n = len(Y) // lanes
+    shift = max(1, n // lanes)
+    drives = np.stack([np.roll(Y[:n], -k * shift, axis=0) for k in range(lanes)])
+    Yl = np.ascontiguousarray(np.moveaxis(drives, 0, -1))[None]  # (1, n, ny, L)
+    x0 = np.ascontiguousarray(np.stack([ob.initial_state(d[0]) for d in drives]).T)[None]
+    P = np.tile(np.asarray(p, dtype=np.float64), (lanes, 1))
+    DT = np.full((lanes, 1), float(dt))
+    Xl = X[:lanes * n].reshape(1, n, X.shape[1], lanes)
+    OUTl = OUT[:lanes * n].reshape(1, n, OUT.shape[1], lanes)
+    best = np.inf
+    for _ in range(repeat):
+        best = min(best, _best(lambda: ob.core.run_lanes(ob.core_name, x0, Yl, P, DT, Xl, OUTl),
+                               1))
+    Xs, OUTs = np.empty((n, X.shape[1])), np.empty((n, OUT.shape[1]))
+    ob.core.run(ob.core_name, x0[0, :, 0].copy(), np.ascontiguousarray(drives[0]), p, dt, Xs,
+                OUTs)
+    if not (np.array_equal(Xs, Xl[0, :, :, 0]) and np.array_equal(OUTs, OUTl[0, :, :, 0])):
+        raise RuntimeError(f"{ob.core_name}: the lanes and the scalar core disagree")
+    return best / (lanes * n) * 1e9
+
+
+def _floor_ns(ops: dict[str, int], lanes: int) -> float | None:
+    """An arithmetic floor per sample-lane (ns): at the CPU's clock, 2 vector arithmetic
+    instructions per cycle over 4 double lanes (AVX2; 8 float lanes for L = 16) and one divide
+    per 4 cycles per vector; libm calls (pow) at 20 ns each. A bound to compare with, not a
+    measurement."""
+    if not lanes or not ops:
+        return None
+    try:
+        mhz = max(float(line.split(":")[1]) for line in Path("/proc/cpuinfo").read_text(
+            encoding="utf-8").splitlines() if line.startswith("cpu MHz"))
+    except (OSError, ValueError):
+        return None
+    width = 4 if lanes == 8 else 8
+    cycles = max(ops["operations"] / (2 * width), ops["divides"] * 4 / width)
+    return cycles / (mhz * 1e-3) + 20.0 * ops["pow"]
+
+
+def _split_counts(f: Any) -> tuple[int, int, dict[str, int]]:
+    from modelgen.codegen.emit_lanes import LaneSupportError, emit_lanes_body
     from modelgen.codegen.render import split_parametric
 
     setup, fast = split_parametric(f)
-    return setup.size1_out(0), fast.n_instructions()
+    try:
+        _, counts = emit_lanes_body(fast, "mg_bench", "f64")
+    except LaneSupportError:
+        counts = {}
+    return setup.size1_out(0), fast.n_instructions(), counts
 
 
 def table(results: dict[str, Any]) -> str:
     """The results as an aligned text table, with the goals below."""
-    cols = ("extension_run", "c_loop", "casadi_vm", "numpy_oracle", "python_step")
+    cols = ("extension_run", "extension_lanes", "c_loop", "c_loop_legacy", "casadi_vm",
+            "numpy_oracle", "python_step")
     head = (f"{'observer':20s}" + "".join(f"{c:>16s}" for c in cols)
-            + f"{'ops':>7s}{'ext/C':>8s}{'VM/ext':>8s}{'oracle/ext':>11s}")
+            + f"{'ops':>7s}{'ext/C':>8s}{'legacy/C':>9s}{'ext/lanes':>10s}{'VM/ext':>8s}"
+            f"{'oracle/ext':>11s}")
     lines = [f"modelgen bench speed: {results['vehicle']}, ns per sample "
              f"({results['samples']} samples; VM {results['vm_samples']}, oracle "
              f"{results['oracle_samples']}; best of {results['repeat']})", head]
@@ -324,9 +438,18 @@ def table(results: dict[str, Any]) -> str:
                         for c in cols)
         c_ratio = f"{q['extension_vs_c_loop']:8.2f}" if q["extension_vs_c_loop"] else \
             f"{'n/a':>8s}"
+        legacy = q.get("c_loop_legacy_vs_c_loop")
+        lanes = q.get("extension_vs_lanes")
         lines.append(f"{name:20s}{cells}{r['ops_per_step']:7d}{c_ratio}"
-                     f"{q['casadi_vm_vs_extension']:8.0f}"
+                     + (f"{legacy:9.2f}" if legacy else f"{'n/a':>9s}")
+                     + (f"{lanes:10.2f}" if lanes else f"{'n/a':>10s}")
+                     + f"{q['casadi_vm_vs_extension']:8.0f}"
                      f"{q['numpy_oracle_vs_extension']:11.0f}")
+    first = next(iter(results["observers"].values()), {}).get("lanes", {})
+    if first.get("L"):
+        lines.append(f"lanes: L = {first['L']} per call ({results.get('precision', 'f64')}), "
+                     f"{first['isa']}; "
+                     "extension_lanes in ns per sample-lane, every state and output written")
     g = results["goals"]
     lines.append(f"goals: ext/C <= {g['extension_vs_c_loop_max']}, VM/ext >= "
                  f"{g['casadi_vm_vs_extension_min']:.0f}, oracle/ext >= "

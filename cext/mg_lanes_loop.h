@@ -1,0 +1,99 @@
+/* The lanes loop of modelgen._core.run_lanes: G groups of L drives of N samples each,
+ * advanced L at a time by an observer's SIMD lanes variant (mg_registry.h), no Python inside.
+ *
+ * The arrays are in the lanes layout already (the Python side interleaves y and pads a short
+ * group), so the loop copies nothing: per drive its own p and dt go through the scalar setup
+ * (c = setup(p, dt), exactly as a scalar run) into the lane-interleaved c, then per sample the
+ * lanes function reads row k - 1 of X and writes row k of X and OUT. Every lane equals the
+ * scalar run of its drive bit for bit (tests/test_lanes.py). (An earlier version gathered and
+ * scattered row-major drives per sample: the scatter cost more than the arithmetic.)
+ */
+#ifndef MG_LANES_LOOP_H
+#define MG_LANES_LOOP_H
+
+#include "mg_registry.h"
+
+/* Needs work_t and Py_ssize_t: included by modelgen_core.c after work_alloc. */
+
+/* The lanes function of an entry for this CPU (AVX2 when it has it), or 0. */
+static int mg_have_avx2(void) {
+#if (defined(__GNUC__) || defined(__clang__)) && (defined(__x86_64__) || defined(__i386__))
+    return __builtin_cpu_supports("avx2");
+#else
+    return 0;
+#endif
+}
+
+static const char *mg_lanes_isa(const mg_entry *e) {
+    if (e->fast_f64 ? (e->lanes_f64_avx2 && mg_have_avx2()) : (e->lanes_f32_avx2 && mg_have_avx2()))
+        return "avx2";
+    if (e->fast_f64 ? e->lanes_f64_base != 0 : e->lanes_f32_base != 0)
+#if defined(__x86_64__)
+        return "sse2";
+#else
+        return "base";
+#endif
+    return NULL;
+}
+
+static int mg_lanes_of(const mg_entry *e) { return e->fast_f64 ? MG_LANES_F64 : MG_LANES_F32; }
+
+/* Run G groups of L drives, every array in the lanes layout (element j of lane l of a row at
+ * [j * L + l]): x0 (G, nx, L), Y (G, N, ny, L), p (G L, np), dt (G L); X (G, N, nx, L),
+ * OUT (G, N, nout, L). The lanes function reads the previous row of X and writes the next rows
+ * of X and OUT in place (the double variants; the float ones through float buffers, as the
+ * scalar float run converts). Work memory: `m` (work_alloc) and, for float, `buf` of
+ * 2 nx + ny + nc + nout floats per lane; for double `buf` holds c (nc per lane).
+ * Returns 0, or -1 when a setup call fails. */
+static int mg_lanes_run(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G, Py_ssize_t N,
+                        const double *x0, const double *Y, const double *p, const double *dt,
+                        double *X, double *OUT) {
+    const int nx = e->nx, ny = e->ny, np = e->np, nc = e->nc > 0 ? e->nc : 1, nout = e->nout;
+    const int L = mg_lanes_of(e), avx2 = mg_have_avx2();
+    const Py_ssize_t sx = (Py_ssize_t)nx * L, sy = (Py_ssize_t)ny * L;
+    const Py_ssize_t so = (Py_ssize_t)nout * L;
+    mg_lanes_f64 f64 = e->fast_f64 ? (avx2 && e->lanes_f64_avx2 ? e->lanes_f64_avx2
+                                                                : e->lanes_f64_base) : 0;
+    mg_lanes_f32 f32 = e->fast_f32 ? (avx2 && e->lanes_f32_avx2 ? e->lanes_f32_avx2
+                                                                : e->lanes_f32_base) : 0;
+    for (Py_ssize_t g = 0; g < G; ++g) {
+        const double *xg = x0 + g * sx, *Yg = Y + g * N * sy;
+        double *Xg = X + g * N * sx, *Og = OUT + g * N * so;
+        if (f64) {
+            double *c = buf;
+            for (int l = 0; l < L; ++l) {  /* c = setup(p, dt) of each lane's drive */
+                Py_ssize_t d = g * L + l;
+                m->arg[0] = p + d * np; m->arg[1] = dt + d; m->res[0] = m->c;
+                if (e->setup_f64(m->arg, m->res, m->iw, m->w, 0)) return -1;
+                for (int j = 0; j < nc; ++j) c[j * L + l] = m->c[j];
+            }
+            for (Py_ssize_t k = 0; k < N; ++k)
+                f64(k ? Xg + (k - 1) * sx : xg, Yg + k * sy, c, Xg + k * sx, Og + k * so);
+        } else {
+            float *xa = buf, *xb = xa + sx, *y = xb + sx, *c = y + sy, *out = c + nc * L;
+            /* the scalar float run's own buffers for p, dt and c (work_alloc's layout) */
+            float *pf = m->buf + 2 * nx + ny, *dtf = pf + np, *cf = dtf + 1 + nout;
+            for (int l = 0; l < L; ++l) {
+                Py_ssize_t d = g * L + l;
+                for (int j = 0; j < np; ++j) pf[j] = (float)p[d * np + j];
+                *dtf = (float)dt[d];
+                m->argf[0] = pf; m->argf[1] = dtf; m->resf[0] = cf;
+                if (e->setup_f32(m->argf, m->resf, m->iw, m->wf, 0)) return -1;
+                for (int j = 0; j < nc; ++j) c[j * L + l] = cf[j];
+            }
+            for (Py_ssize_t i = 0; i < sx; ++i) xa[i] = (float)xg[i];
+            for (Py_ssize_t k = 0; k < N; ++k) {
+                const double *yk = Yg + k * sy;
+                double *xk = Xg + k * sx, *ok = Og + k * so;
+                for (Py_ssize_t i = 0; i < sy; ++i) y[i] = (float)yk[i];
+                f32(xa, y, c, xb, out);
+                for (Py_ssize_t i = 0; i < sx; ++i) xk[i] = xb[i];
+                for (Py_ssize_t i = 0; i < so; ++i) ok[i] = out[i];
+                float *t = xa; xa = xb; xb = t;
+            }
+        }
+    }
+    return 0;
+}
+
+#endif /* MG_LANES_LOOP_H */

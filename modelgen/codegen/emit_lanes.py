@@ -1,0 +1,192 @@
+"""SIMD lanes of an observer's fast step: L independent drives advanced by one call, bit for bit.
+
+A fleet batch is many drives of one vehicle. ``<symbol>_fast_lanes`` runs the observer's fast
+step (x, y, c) -> (x_next, out) for L drives at once, one drive per SIMD lane, over
+structure-of-arrays buffers: element j of lane l at ``[j * L + l]``. It is written from the fast
+function's CasADi instruction list, one vector statement per instruction over the same work
+slots, with GCC/Clang vector extensions (``vector_size``), so every lane computes the scalar
+code's operations in the scalar code's order with IEEE semantics (no fast-math, no FMA
+contraction under ISO C): each lane equals the scalar step bit for bit.
+
+* ``+ - * /``, negation and comparisons are vector operations (a divide stays a divide);
+* fmin/fmax are the scalar helpers' NaN-correct selects, sign and ``if_else_zero`` selects on
+  comparison masks, fabs clears the sign bit;
+* sqrt and pow go lane by lane through the same libm functions as the scalar code (the
+  compiler turns the sqrt loop into a vector square root: sqrt is exact in IEEE 754).
+
+Each generated ``<stem>_lanes.inc`` holds the function once, named ``MG_LANES_NAME(symbol)`` with
+``MG_LANES_ATTR`` before it; ``<stem>_lanes.c`` includes it twice, as ``..._base`` (the build's
+instruction set: SSE2 on x86-64) and as ``..._avx2`` (``__attribute__((target("avx2")))``, x86
+only), and the extension picks one at run time by CPU feature. Compilers without vector
+extensions (MSVC) build neither and the registry holds null pointers.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from modelgen.codegen.emit_c import _op_names
+from modelgen.errors import SpecError
+
+__all__ = ["LANES", "LaneSupportError", "emit_lanes_body", "lanes_wrapper"]
+
+#: Lanes per precision: two chains of 32-byte vectors. One 32-byte vector is one AVX2 register
+#: (a 64-byte vector type makes GCC 12 scalarize every comparison: it lowers a 64-byte compare
+#: lane by lane on AVX2); two independent chains of them, written interleaved, hide the
+#: latency of the step's long dependency chains (divides, square roots): one chain alone gave
+#: 2.2x over the scalar core, two about twice that.
+LANES = {"f64": 8, "f32": 16}
+#: Elements per 32-byte vector, and vectors (independent chains) per lanes group.
+VECTOR = {"f64": 4, "f32": 8}
+CHAINS = 2
+
+
+class LaneSupportError(SpecError):
+    """The function uses an operation the lanes emitter does not write (no lanes variant)."""
+
+
+def _literal(value: float, real: str) -> str:
+    # CasADi writes constants as %.16e: the same decimal, so a float variant rounds it the same
+    text = f"{value:.16e}"
+    return f"{text}f" if real == "float" else text
+
+
+def emit_lanes_body(f: Any, symbol: str, precision: str) -> tuple[str, dict[str, int]]:
+    """The ``.inc`` text of ``MG_LANES_NAME(<symbol>_fast_lanes)`` for CasADi function ``f``.
+
+    Parameters
+    ----------
+    f : casadi.Function
+        The fast step (x, y, c) -> (x_next, out), SX, dense column inputs and outputs.
+    symbol : str
+        The observer's C symbol (``mg_full_car_sta_implicit``).
+    precision : {"f64", "f32"}
+
+    Returns
+    -------
+    source : str
+    counts : dict
+        Per-lane operation counts: ``operations`` (arithmetic instructions), ``divides``,
+        ``sqrt``, ``pow`` (calls per lane), ``inputs``, ``outputs``.
+
+    Raises
+    ------
+    LaneSupportError
+        For an operation without a lanes form (the target then has no lanes variant).
+    """
+    ops = _op_names()
+    real = "float" if precision == "f32" else "double"
+    width = VECTOR[precision]
+    fn = {"sqrt": "sqrtf" if real == "float" else "sqrt",
+          "pow": "powf" if real == "float" else "pow"}
+    names = ("x", "y", "c")
+    results = ("x_next", "out")
+    sig = ", ".join([f"const {real} *restrict {a}" for a in names]
+                    + [f"{real} *restrict {r}" for r in results])
+    lines = [f"MG_LANES_ATTR void MG_LANES_NAME({symbol}_fast_lanes)({sig})", "{"]
+    slots = f.sz_w()
+    lines += [f"    mg_v w{k}_{h};" for k in range(slots) for h in range(CHAINS)]
+    lines.append("    int l;")
+    counts = {"operations": 0, "divides": 0, "sqrt": 0, "pow": 0, "inputs": 0, "outputs": 0}
+
+    def splat(value: float) -> str:
+        lit = _literal(value, real)
+        return "((mg_v){" + ", ".join([lit] * width) + "})"
+
+    zero, one = splat(0.0), splat(1.0)
+    for k in range(f.n_instructions()):
+        op = ops.get(f.instruction_id(k), str(f.instruction_id(k)))
+        i, o = f.instruction_input(k), f.instruction_output(k)
+        if op == "OP_INPUT":
+            counts["inputs"] += 1
+        elif op == "OP_OUTPUT":
+            counts["outputs"] += 1
+        elif op != "OP_CONST":
+            counts["operations"] += 1
+            counts["divides"] += op in ("OP_DIV", "OP_INV")
+            counts["sqrt"] += op == "OP_SQRT"
+            counts["pow"] += op in ("OP_CONSTPOW", "OP_POW")
+        for h in range(CHAINS):  # the chains' statements interleaved: independent work
+            lines.append("    " + _statement(op, i, o, h, f, k, real, width, names, results,
+                                             fn, zero, one, splat))
+    lines.append("    (void)l;")
+    lines.append("}")
+    return "\n".join(lines) + "\n", counts
+
+
+def _statement(op: str, i: list[int], o: list[int], h: int, f: Any, k: int, real: str,
+               width: int, names: tuple[str, ...], results: tuple[str, ...],
+               fn: dict[str, str], zero: str, one: str, splat: Any) -> str:
+    """The C statement of instruction ``k`` for chain ``h`` (lanes h width .. (h + 1) width)."""
+    lanes = width * CHAINS
+    if op == "OP_INPUT":
+        return f"memcpy(&w{o[0]}_{h}, {names[i[0]]} + {i[1] * lanes + h * width}, sizeof(mg_v));"
+    if op == "OP_OUTPUT":
+        return (f"memcpy({results[o[0]]} + {o[1] * lanes + h * width}, &w{i[0]}_{h}, "
+                "sizeof(mg_v));")
+    a = [f"w{j}_{h}" for j in i]
+    w = f"w{o[0]}_{h}" if o else ""
+    binary = {"OP_ADD": "+", "OP_SUB": "-", "OP_MUL": "*", "OP_DIV": "/"}
+    compare = {"OP_LT": "<", "OP_LE": "<=", "OP_EQ": "==", "OP_NE": "!="}
+    if op == "OP_CONST":
+        return f"{w} = {splat(f.instruction_constant(k))};"
+    if op in binary:
+        return f"{w} = {a[0]} {binary[op]} {a[1]};"
+    if op in compare:
+        return f"{w} = MG_SEL((mg_m)({a[0]} {compare[op]} {a[1]}), {one}, {zero});"
+    simple = {"OP_NEG": "-{0}", "OP_ASSIGN": "{0}", "OP_SQ": "{0} * {0}",
+              "OP_TWICE": _literal(2.0, real) + " * {0}", "OP_INV": _literal(1.0, real) + " / {0}",
+              "OP_FABS": "(mg_v)((mg_m){0} & MG_ABS_MASK)",
+              # the scalar helpers' NaN-correct selects
+              "OP_FMAX": "MG_SEL((mg_m)({0} > {1}) | (mg_m)({1} != {1}), {0}, {1})",
+              "OP_FMIN": "MG_SEL((mg_m)({0} < {1}) | (mg_m)({1} != {1}), {0}, {1})",
+              # x<0 ? -1 : x>0 ? 1 : x
+              "OP_SIGN": "MG_SEL((mg_m)({0} < ZERO), MINUS, MG_SEL((mg_m)({0} > ZERO), ONE, {0}))",
+              # c ? x : 0, NaN counting as true
+              "OP_IF_ELSE_ZERO": "MG_SEL((mg_m)({0} != ZERO), {1}, ZERO)"}
+    if op in simple:
+        text = simple[op].format(*a)  # constants after formatting: their braces are C's
+        return (f"{w} = " + text.replace("ZERO", zero).replace("ONE", one)
+                .replace("MINUS", splat(-1.0)) + ";")
+    if op == "OP_SQRT":
+        return f"for (l = 0; l < {width}; ++l) {w}[l] = {fn['sqrt']}({a[0]}[l]);"
+    if op in ("OP_CONSTPOW", "OP_POW"):
+        return f"for (l = 0; l < {width}; ++l) {w}[l] = {fn['pow']}({a[0]}[l], {a[1]}[l]);"
+    raise LaneSupportError(f"no lanes form for CasADi operation {op} (instruction {k} of "
+                           f"{f.name()})")
+
+
+def lanes_wrapper(stem: str, precision: str, banner: str) -> str:
+    """The ``<stem>_lanes.c`` that builds the ``.inc`` for the baseline and the AVX2 ISA."""
+    real = "float" if precision == "f32" else "double"
+    mask = "int" if precision == "f32" else "long long"
+    lanes = LANES[precision]
+    abs_mask = "0x7fffffff" if precision == "f32" else "0x7fffffffffffffffLL"
+    return f"""{banner}#if defined(__GNUC__) || defined(__clang__)
+#include <math.h>
+#include <string.h>
+
+/* {lanes} lanes of {real}: {CHAINS} chains of one 32-byte vector ({VECTOR[precision]} lanes each);
+ * the vector, its comparison mask, a select on the mask. */
+typedef {real} mg_v __attribute__((vector_size(32)));
+typedef {mask} mg_m __attribute__((vector_size(32)));
+#define MG_SEL(m, a, b) ((mg_v)(((m) & (mg_m)(a)) | (~(m) & (mg_m)(b))))
+#define MG_ABS_MASK (({mask}){abs_mask})
+
+#define MG_LANES_ATTR
+#define MG_LANES_NAME(s) s##_base
+#include "{stem}_lanes.inc"
+#undef MG_LANES_ATTR
+#undef MG_LANES_NAME
+
+#if defined(__x86_64__) || defined(__i386__)
+#define MG_LANES_ATTR __attribute__((target("avx2")))
+#define MG_LANES_NAME(s) s##_avx2
+#include "{stem}_lanes.inc"
+#undef MG_LANES_ATTR
+#undef MG_LANES_NAME
+#endif
+#else
+typedef int mg_lanes_unavailable; /* ISO C forbids an empty translation unit */
+#endif
+"""

@@ -1,0 +1,179 @@
+"""SIMD lanes (modelgen/codegen/emit_lanes.py, cext/mg_lanes_loop.h, Observer.run_many): every
+lane equals the scalar core bit for bit, for every built-in vehicle, observer, scheme and
+precision, on real scenario drives of different lengths (groups of L, a padded last group, a
+group of one); the scalar helpers' min/max selects equal the C library's fmin/fmax on every
+special case; bad arguments to run_lanes are refused."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+import subprocess
+from functools import cache
+
+import numpy as np
+import pytest
+
+import modelgen
+from modelgen.codegen.emit_lanes import LANES
+from modelgen.estimation.observer import Observer
+from modelgen.observers.methods import METHODS, SCHEMES
+from modelgen.world.scenarios import SCENARIOS
+
+VEHICLES = ("full_car", "half_tractor", "quarter_car", "full_car_7dof")
+
+
+def _piece(m, start: int, length: int):
+    part = slice(start, start + length)
+    return dataclasses.replace(
+        m, time=m.time[part] - m.time[start], distance=m.distance[part] - m.distance[start],
+        speed=m.speed[part], channels={k: v[part] for k, v in m.channels.items()}, truth=None)
+
+
+@cache
+def drives(vehicle: str) -> tuple:
+    """Thirteen drives: ten of 1500 samples (shifted pieces of one drive: two groups of 4 and a
+    padded group of 2 in double, a group of 8 and a padded one of 2 in float), two of 1000
+    from another seed (a padded group) and one of 700 (alone: the scalar core)."""
+    sc = next((s for s in SCENARIOS.values() if s.vehicle == vehicle), None)
+    if sc is None:
+        sc = modelgen.Scenario("lanes", vehicle, None, 72.0, 1000.0, 60.0, "C")
+    first = dataclasses.replace(sc, length_m=60.0, seed=1).simulate()
+    other = dataclasses.replace(sc, length_m=60.0, seed=2).simulate()
+    pieces = [_piece(first, 97 * k, 1500) for k in range(10)]
+    return (*pieces, _piece(other, 0, 1000), _piece(other, 150, 1000), _piece(other, 300, 700))
+
+
+@pytest.mark.parametrize("vehicle", VEHICLES)
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_every_lane_equals_the_scalar_core(vehicle, precision):
+    ms = drives(vehicle)
+    for method in METHODS:
+        for scheme in SCHEMES:
+            obs = Observer(vehicle, method, scheme, precision=precision)
+            info = obs.core.info(obs.core_name)
+            assert info["lanes"] == LANES[precision]
+            assert info["lanes_isa"] in ("avx2", "sse2", "base")
+            many = obs.run_many(ms, check=False)
+            for m, est in zip(ms, many, strict=True):
+                one = obs.run(m, check=False)
+                for name in ("states", "u", "zeta", "q_hat", "qd_hat"):
+                    np.testing.assert_array_equal(getattr(est, name), getattr(one, name),
+                                                  err_msg=f"{obs.core_name} {name}")
+                for name, values in one.diagnostics.items():
+                    np.testing.assert_array_equal(est.diagnostics[name], values)
+                assert est.metadata["design"] == one.metadata["design"]
+
+
+def test_run_many_returns_views_and_keeps_the_order():
+    ms = drives("quarter_car")
+    obs = Observer("quarter_car", "sta", "implicit")
+    many = obs.run_many([ms[-1], *ms[:3], ms[-2]])
+    assert [len(e.time) for e in many] == [700, 1500, 1500, 1500, 1000]
+    assert many[0].states.base is None  # a lone drive: the scalar core
+    # the drives run in lanes are views into one block, not copies
+    assert many[1].states.base is not None and many[1].states.base is many[2].states.base
+    assert many[1].u.base is many[3].zeta.base
+
+
+def test_a_baked_variant_runs_drive_by_drive():
+    ms = drives("quarter_car")[:2]
+    obs = Observer("quarter_car", "sta", "implicit", baked=True)
+    assert obs.core.info(obs.core_name)["lanes"] == 0
+    for est, m in zip(obs.run_many(ms), ms, strict=True):
+        np.testing.assert_array_equal(est.u, obs.run(m).u)
+
+
+def test_run_lanes_refuses_bad_arguments():
+    obs = Observer("quarter_car", "sta", "implicit")
+    core, name = obs.core, obs.core_name
+    info = core.info(name)
+    nx, ny, npar, nout, L = info["nx"], info["ny"], info["np"], info["nout"], info["lanes"]
+    x0, Y = np.zeros((1, nx, L)), np.zeros((1, 20, ny, L))
+    p, dt = np.ones((L, npar)), np.full((L, 1), 1e-3)
+    X, OUT = np.empty((1, 20, nx, L)), np.empty((1, 20, nout, L))
+    core.run_lanes(name, x0, Y, p, dt, X, OUT)
+    with pytest.raises(ValueError, match="'Y' must be"):
+        core.run_lanes(name, x0, Y[0], p, dt, X, OUT)
+    with pytest.raises(ValueError, match="'X' must be float64 of shape \\(1, 20, "):
+        core.run_lanes(name, x0, Y, p, dt, X[:, :19], OUT)
+    bad = Y.copy()
+    bad[0, 13, 1, 0] = np.nan
+    with pytest.raises(ValueError, match="'Y'.*sample 13"):
+        core.run_lanes(name, x0, bad, p, dt, X, OUT)
+    with pytest.raises(ValueError, match="dt\\[1\\]"):
+        core.run_lanes(name, x0, Y, p, np.array([[1e-3], [0.0]] + [[1e-3]] * (L - 2)), X, OUT)
+    block = np.empty(X.size + OUT.size - 8)  # OUT overlapping the end of X
+    with pytest.raises(ValueError, match="share"):
+        core.run_lanes(name, x0, Y, p, dt, block[:X.size].reshape(X.shape),
+                       block[-OUT.size:].reshape(OUT.shape))
+    baked = Observer("quarter_car", "sta", "implicit", baked=True)
+    with pytest.raises(ValueError, match="no SIMD lanes"):
+        core.run_lanes(baked.core_name, x0, Y, p, dt, X, OUT)
+
+
+SELECT_PROBE = r"""
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+static double sel_max(double x, double y) { return MAX_BODY }
+static double sel_min(double x, double y) { return MIN_BODY }
+static float sel_maxf(float x, float y) { return MAX_BODY }
+static float sel_minf(float x, float y) { return MIN_BODY }
+static int same(double a, double b) {
+    return (a != a && b != b) || memcmp(&a, &b, sizeof a) == 0; }
+static int samef(float a, float b) {
+    return (a != a && b != b) || memcmp(&a, &b, sizeof a) == 0; }
+int main(void) {
+    volatile double v[] = {0.0, -0.0, 1.0, -1.0, 2.5e-308, 4.9e-324, 1e308, INFINITY,
+                           -INFINITY, NAN, -NAN};
+    int n = sizeof v / sizeof v[0], bad = 0;
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+            double x = v[i], y = v[j];
+            float xf = (float)x, yf = (float)y;
+            bad += !same(sel_max(x, y), fmax(x, y)) + !same(sel_min(x, y), fmin(x, y));
+            bad += !samef(sel_maxf(xf, yf), fmaxf(xf, yf)) +
+                   !samef(sel_minf(xf, yf), fminf(xf, yf));
+        }
+    printf("%d %d\n", n * n * 4, bad);
+    return 0;
+}
+"""
+
+
+def test_min_max_selects_equal_libm_on_special_cases(tmp_path):
+    cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+    if cc is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail("no C compiler on the CI machine")
+        pytest.skip("no C compiler")
+    from modelgen.codegen.render import _INLINE_HELPERS
+
+    src, exe = tmp_path / "probe.c", tmp_path / "probe"
+    # the generator's own expressions, as it writes them into every variant
+    src.write_text(SELECT_PROBE.replace("MAX_BODY", _INLINE_HELPERS["casadi_fmax"]).replace(
+        "MIN_BODY", _INLINE_HELPERS["casadi_fmin"]), encoding="utf-8")
+    # -O0 and -fno-builtin: the library's fmax/fmin, not the compiler's folding of them
+    subprocess.run([cc, "-std=c99", "-O0", "-fno-builtin", str(src), "-o", str(exe), "-lm"],
+                   check=True)
+    cases, bad = map(int, subprocess.run([str(exe)], capture_output=True, text=True,
+                                         check=True).stdout.split())
+    assert cases == 484 and bad == 0
+
+
+def test_generated_helpers_are_the_selects():
+    from modelgen.codegen.render import _INLINE_HELPERS
+    from modelgen.codegen.sources import PACKAGE_DIR
+
+    generated = PACKAGE_DIR.parent / "generated" / "full_car" / "full_car_sta_implicit.c"
+    if not generated.is_file():
+        pytest.skip("no generated/ tree (an installed package)")
+    text = generated.read_text(encoding="utf-8")
+    import re
+
+    assert not re.search(r"\bf(max|min)f?\(", text)  # no libm fmin/fmax call left
+    for name in ("casadi_fmax", "casadi_fmin", "casadi_sq"):
+        assert f"static inline casadi_real {name}(" in text
+        assert _INLINE_HELPERS[name] in text
