@@ -1,6 +1,6 @@
 """The committed ``generated/`` tree: every built-in vehicle's C and one registry over them.
 
-``generated/<vehicle>/*.c,h`` are :func:`~modelgen.codegen.render.render_vehicle`'s files of
+``generated/<vehicle>/*.c,h,inc`` are :func:`~modelgen.codegen.render.render_vehicle`'s files of
 each built-in vehicle, ``generated/registry.c`` the registry over all of them; ``pip install .``
 compiles them with ``cext/`` into ``modelgen._core``. :func:`check` regenerates in memory and
 lists the differences with a tree; :func:`write` rewrites it.
@@ -89,7 +89,7 @@ def write(out_dir: Path, files: dict[str, str]) -> list[str]:
 
 def _existing(out_dir: Path) -> set[str]:
     return {p.relative_to(out_dir).as_posix() for p in out_dir.rglob("*")
-            if p.is_file() and p.suffix in (".c", ".h")}
+            if p.is_file() and p.suffix in (".c", ".h", ".inc")}
 
 
 def check(out_dir: Path, files: dict[str, str]) -> list[str]:
