@@ -3,14 +3,14 @@ valgrind. Run by .ci/run after the test suite; exit 1 on any finding.
 
 1. Build the extension (cext/ + generated/) with ``-fsanitize=address,undefined
    -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g`` into ``build/asan`` and run
-   the extension and core-vs-reference tests against it, the ASan runtime preloaded
+   the extension, core-vs-reference and lanes tests against it, the ASan runtime preloaded
    (``LD_PRELOAD``). Leak detection is off there: the interpreter itself (not ASan-built)
    keeps memory until exit; leaks are valgrind's part.
-2. Run a short drive through every observer of the quarter car (both precisions), the
-   compiled model and the truth simulator under ``valgrind --leak-check=full`` on the normal
-   build. The interpreter and the dynamic loader report findings of their own (Python's
-   allocations kept at exit, glibc's loader reading past strings): only findings with a frame
-   in modelgen's extension module count, and they must be zero.
+2. Run a short drive through every observer of the quarter car (both precisions, scalar and
+   SIMD lanes), the compiled model and the truth simulator under ``valgrind --leak-check=full``
+   on the normal build. The interpreter and the dynamic loader report findings of their own
+   (Python's allocations kept at exit, glibc's loader reading past strings): only findings
+   with a frame in modelgen's extension module count, and they must be zero.
 """
 
 from __future__ import annotations
@@ -33,9 +33,12 @@ from modelgen.estimation.observer import Observer
 from modelgen.runtime.core import compiled_model
 from modelgen.world.scenarios import scenario
 meas = scenario("quarter-car", length_m=6.0).simulate()  # the truth simulator and model
+pieces = [meas] * 3  # a group of lanes with a padded lane
 for method in ("smo1", "sta", "hosm", "hosm-model"):
     for precision in ("f64", "f32"):
-        Observer("quarter_car", method, precision=precision).run(meas, check=False)
+        obs = Observer("quarter_car", method, precision=precision)
+        obs.run(meas, check=False)
+        obs.run_many(pieces, check=False)
 print("drive done")
 """
 
@@ -59,7 +62,9 @@ def run_asan(module_dir: Path) -> int:
             f"assert c.__file__.startswith({str(module_dir)!r}), c.__file__; "
             "import pytest; sys.exit(pytest.main(['-q', '-p', 'no:cacheprovider', "
             "'tests/test_extension.py', 'tests/test_core_vs_oracle.py', "
-            "'tests/test_fuzz.py::test_core_refuses_shared_memory']))")
+            "'tests/test_fuzz.py::test_core_refuses_shared_memory', "
+            "'tests/test_lanes.py::test_every_lane_equals_the_scalar_core', "
+            "'tests/test_lanes.py::test_run_lanes_refuses_bad_arguments']))")
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env)
     print(f"sanitizers: ASan+UBSan test run exit {done.returncode}")
     return done.returncode

@@ -26,9 +26,8 @@ static const mg_entry *find_entry(const char *name) {
     return NULL;
 }
 
-/* Get a C-contiguous float64 buffer of exactly `rows` x `cols` (rows < 0: 1-D of cols). */
-static int get_array(PyObject *obj, const char *arg, Py_ssize_t rows, Py_ssize_t cols,
-                     int writable, Py_buffer *view) {
+/* Get a C-contiguous buffer (TypeError naming the argument otherwise). */
+static int get_buffer(PyObject *obj, const char *arg, int writable, Py_buffer *view) {
     int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
     if (PyObject_GetBuffer(obj, view, flags) != 0) {
         PyErr_Clear();
@@ -36,6 +35,13 @@ static int get_array(PyObject *obj, const char *arg, Py_ssize_t rows, Py_ssize_t
                      arg, writable ? "writable " : "");
         return -1;
     }
+    return 0;
+}
+
+/* Get a C-contiguous float64 buffer of exactly `rows` x `cols` (rows < 0: 1-D of cols). */
+static int get_array(PyObject *obj, const char *arg, Py_ssize_t rows, Py_ssize_t cols,
+                     int writable, Py_buffer *view) {
+    if (get_buffer(obj, arg, writable, view)) return -1;
     if (view->format == NULL || strcmp(view->format, "d") != 0 || view->itemsize != 8) {
         PyErr_Format(PyExc_TypeError, "argument '%s' must have dtype float64, got format '%s'",
                      arg, view->format ? view->format : "?");
@@ -282,13 +288,7 @@ PyDoc_STRVAR(run_lanes_doc,
 /* A C-contiguous float64 buffer of exactly the given shape (ndim <= 4). */
 static int get_shaped(PyObject *obj, const char *arg, int ndim, const Py_ssize_t *shape,
                       int writable, Py_buffer *view) {
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(obj, view, flags) != 0) {
-        PyErr_Clear();
-        PyErr_Format(PyExc_TypeError, "argument '%s' must be a %sC-contiguous float64 array",
-                     arg, writable ? "writable " : "");
-        return -1;
-    }
+    if (get_buffer(obj, arg, writable, view)) return -1;
     int ok = view->format && strcmp(view->format, "d") == 0 && view->ndim == ndim;
     for (int i = 0; ok && i < ndim; ++i) ok = view->shape[i] == shape[i];
     if (!ok) {

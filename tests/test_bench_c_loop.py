@@ -37,3 +37,45 @@ def test_c_loop_without_a_checkout(tmp_path, monkeypatch):
     assert ns > 0
     X2, OUT2 = obs.run_arrays(Y, p, 1e-3)
     assert np.array_equal(X, X2) and np.array_equal(OUT, OUT2)
+
+
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_legacy_baseline_computes_the_same_bits(tmp_path, precision):
+    """The benchmark's baseline (the helpers as exported functions calling libm fmax/fmin, as
+    the generator wrote them before inlining) gives the inlined file's bits on a real drive."""
+    import modelgen
+    from modelgen.codegen.observers.step import step_function
+    from modelgen.estimation.observer import Observer
+
+    single = precision == "f32"
+    symbol = step_function("quarter_car", "smo1", "implicit").name() + ("_f32" if single else "")
+    source = speed.observer_source("quarter_car", symbol, tmp_path)
+    legacy = speed.legacy_source(source, tmp_path)
+    text = legacy.read_text()
+    assert "static inline" not in text and ("fmaxf(x, y)" if single else "fmax(x, y)") in text
+    m = modelgen.scenario("quarter-car", length_m=60.0).simulate()
+    obs = Observer("quarter_car", "smo1", "implicit", precision=precision)
+    Y = obs.measured(m)
+    design = obs.design(m.dt, float(np.mean(m.speed)))
+    p = obs.parameter_vector(design["gains"], design["speed_mps"])
+    info = obs.core.info(obs.core_name)
+    real = np.float32 if single else np.float64
+    outs = []
+    for path in (source, legacy):
+        libdir = tmp_path / f"lib_{path.stem}"  # one library per file: the same symbols
+        libdir.mkdir()
+        lib = speed.c_loop_library(symbol, path, libdir, single=single)
+        X, OUT = np.zeros((len(Y), info["nx"]), real), np.zeros((len(Y), info["nout"]), real)
+        speed.time_c_loop(lib, obs.initial_state(Y[0]), Y, p, m.dt, X, OUT, info["nc"], 1)
+        outs.append((X, OUT))
+    assert np.array_equal(outs[0][0], outs[1][0]) and np.array_equal(outs[0][1], outs[1][1])
+    X2, OUT2 = obs.run_arrays(Y, p, m.dt)
+    assert np.array_equal(outs[0][0], X2) and np.array_equal(outs[0][1], OUT2)
+
+
+def test_divider_floor_is_measured():
+    floor = speed.divider_probe("f64", None)
+    assert floor is not None and all(v > 0 for v in floor.values())
+    ops = {"divides": 28, "sqrt": 8, "pow": 0}
+    assert speed._floor_ns(ops, 8, "f64") == pytest.approx(
+        (28 * floor["vector_divide_ns"] + 8 * floor["vector_sqrt_ns"]) / 4)

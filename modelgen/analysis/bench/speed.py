@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import functools
 import json
 import subprocess
 import tempfile
@@ -363,7 +364,8 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
     return {"ns_per_sample": ns, "ratios": ratios, "ops_per_step": f.n_instructions(),
             "ops_per_fast_step": fast_ops, "setup_values": n_c,
             "lanes": {"L": lanes, "isa": info.get("lanes_isa"), "ops_per_sample_lane": lane_ops,
-                      "floor_ns": _floor_ns(lane_ops, lanes)}}
+                      "floor_ns": _floor_ns(lane_ops, lanes, precision, info.get("lanes_isa")),
+                      "divider": divider_probe(precision, info.get("lanes_isa"))}}
 
 
 def _time_lanes(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt: float,
@@ -393,21 +395,99 @@ def _time_lanes(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt:
     return best / (lanes * n) * 1e9
 
 
-def _floor_ns(ops: dict[str, int], lanes: int) -> float | None:
-    """An arithmetic floor per sample-lane (ns): at the CPU's clock, 2 vector arithmetic
-    instructions per cycle over 4 double lanes (AVX2; 8 float lanes for L = 16) and one divide
-    per 4 cycles per vector; libm calls (pow) at 20 ns each. A bound to compare with, not a
-    measurement."""
+#: Throughput probe of the divider, the floor of the observers' steps: independent vector
+#: (32-byte) divides and square roots, and scalar pow calls, timed inside C.
+_DIVIDER_PROBE = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <math.h>
+#include <time.h>
+typedef REAL v __attribute__((vector_size(32)));
+static double now(void) { struct timespec t; clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+                          return t.tv_sec * 1e9 + t.tv_nsec; }
+ATTR static double divides(long n) {
+    v a = {0}, b = {0}; v x0, x1, x2, x3, x4, x5, x6, x7;
+    for (int l = 0; l < (int)(32 / sizeof(REAL)); ++l) { a[l] = 1.0 + l; b[l] = 1.5; }
+    x0 = a; x1 = a + 1; x2 = a + 2; x3 = a + 3;  /* distinct: eight independent chains */
+    x4 = a + 4; x5 = a + 5; x6 = a + 6; x7 = a + 7;
+    double t = now();
+    for (long i = 0; i < n; ++i) { x0 = b / x0; x1 = b / x1; x2 = b / x2; x3 = b / x3;
+                                   x4 = b / x4; x5 = b / x5; x6 = b / x6; x7 = b / x7; }
+    t = now() - t;
+    v s = x0 + x1 + x2 + x3 + x4 + x5 + x6 + x7;
+    return s[0] == 12345.0 ? -1.0 : t / (8.0 * n);
+}
+ATTR static double roots(long n) {
+    v x0 = {0}, x1, x2, x3;
+    for (int l = 0; l < (int)(32 / sizeof(REAL)); ++l) x0[l] = 2.0 + l;
+    x1 = x0 + 1; x2 = x0 + 2; x3 = x0 + 3;
+    double t = now();
+    for (long i = 0; i < n; ++i)
+        for (int l = 0; l < (int)(32 / sizeof(REAL)); ++l) {
+            x0[l] = SQRT(x0[l] + 2); x1[l] = SQRT(x1[l] + 2);
+            x2[l] = SQRT(x2[l] + 2); x3[l] = SQRT(x3[l] + 2); }
+    t = now() - t;
+    v s = x0 + x1 + x2 + x3;
+    return s[0] == 12345.0 ? -1.0 : t / (4.0 * n);
+}
+static double powers(long n) {
+    volatile REAL x = (REAL)1.7, e = (REAL)(1.0 / 3.0); REAL s = 0;
+    double t = now();
+    for (long i = 0; i < n; ++i) s += POW(x + (REAL)(i & 7), e);
+    t = now() - t;
+    return s == 12345.0 ? -1.0 : t / n;
+}
+double mg_divider_probe(int which) {
+    double best = 1e300;
+    for (int r = 0; r < 5; ++r) {
+        double t = which == 0 ? divides(200000) : which == 1 ? roots(200000) : powers(200000);
+        if (t < best) best = t;
+    }
+    return best;
+}
+"""
+
+
+@functools.cache
+def divider_probe(precision: str, isa: str | None) -> dict[str, float] | None:
+    """Measured ns per 32-byte vector divide and square root and per scalar pow, in the
+    variant's precision and instruction set (``isa`` ``avx2`` or the build's): what the lanes'
+    floor is computed from. None without a C compiler."""
+    from modelgen.codegen.compile import compiler
+
+    single = precision == "f32"
+    defines = [f"-DREAL={'float' if single else 'double'}",
+               f"-DSQRT={'sqrtf' if single else 'sqrt'}", f"-DPOW={'powf' if single else 'pow'}",
+               "-DATTR=__attribute__((target(\"avx2\")))" if isa == "avx2" else "-DATTR="]
+    with tempfile.TemporaryDirectory(prefix="modelgen-probe-") as tmp:
+        src, lib = Path(tmp) / "probe.c", Path(tmp) / "libprobe.so"
+        src.write_text(_DIVIDER_PROBE, encoding="utf-8")
+        try:
+            subprocess.run([*compiler(), *build_flags(), *defines, "-shared", str(src), "-o",
+                            str(lib), "-lm"], check=True, capture_output=True, text=True)
+        except (OSError, subprocess.CalledProcessError):
+            return None
+        probe = ctypes.CDLL(str(lib))
+        probe.mg_divider_probe.restype = ctypes.c_double
+        return {"vector_divide_ns": probe.mg_divider_probe(0),
+                "vector_sqrt_ns": probe.mg_divider_probe(1),
+                "pow_ns": probe.mg_divider_probe(2)}
+
+
+def _floor_ns(ops: dict[str, int], lanes: int, precision: str = "f64",
+              isa: str | None = None) -> float | None:
+    """The divider's floor per sample-lane (ns): the step's divides and square roots at the
+    measured throughput of 32-byte vector divides and roots on this machine
+    (:func:`divider_probe`), shared by the lanes of a vector, plus its pow calls lane by lane.
+    Everything else in the step (multiplies, adds, selects) is left out: a bound, not a
+    prediction."""
     if not lanes or not ops:
         return None
-    try:
-        mhz = max(float(line.split(":")[1]) for line in Path("/proc/cpuinfo").read_text(
-            encoding="utf-8").splitlines() if line.startswith("cpu MHz"))
-    except (OSError, ValueError):
+    probe = divider_probe(precision, isa)
+    if probe is None:
         return None
-    width = 4 if lanes == 8 else 8
-    cycles = max(ops["operations"] / (2 * width), ops["divides"] * 4 / width)
-    return cycles / (mhz * 1e-3) + 20.0 * ops["pow"]
+    width = 8 if precision == "f32" else 4
+    return ((ops["divides"] * probe["vector_divide_ns"] + ops["sqrt"] * probe["vector_sqrt_ns"])
+            / width + ops["pow"] * probe["pow_ns"])
 
 
 def _split_counts(f: Any) -> tuple[int, int, dict[str, int]]:
