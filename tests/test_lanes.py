@@ -164,13 +164,13 @@ def test_min_max_selects_equal_libm_on_special_cases(tmp_path):
 
 
 def test_generated_helpers_are_the_selects():
-    from modelgen.codegen.render import _INLINE_HELPERS
-    from modelgen.codegen.sources import PACKAGE_DIR
+    from pathlib import Path
 
-    generated = PACKAGE_DIR.parent / "generated" / "full_car" / "full_car_sta_implicit.c"
-    if not generated.is_file():
-        pytest.skip("no generated/ tree (an installed package)")
-    text = generated.read_text(encoding="utf-8")
+    from modelgen.codegen.render import _INLINE_HELPERS
+
+    checkout = Path(__file__).resolve().parents[1]  # the tests' checkout, not the install
+    text = (checkout / "generated" / "full_car" / "full_car_sta_implicit.c").read_text(
+        encoding="utf-8")
     import re
 
     assert not re.search(r"\bf(max|min)f?\(", text)  # no libm fmin/fmax call left
