@@ -186,7 +186,7 @@ def test_inertial_profile_recovers_an_analytic_road():
     acc = -0.01 * w1**2 * np.sin(w1 * t) - 1e-3 * w2**2 * np.sin(w2 * t + 0.3)
     meas = SimpleNamespace(vehicle="quarter_car", time=t, speed=np.full(n, v), distance=x,
                            channels={"acc_body_wheel_mps2": acc, "laser_wheel_m": h - u},
-                           metadata={}, validate=lambda: None,
+                           metadata={}, validate=lambda **_: None,
                            truth=SimpleNamespace(u=u[:, None]))
     est = inertial_profile(meas)
     res = accuracy(est, meas, wheels=[("wheel", "left", 0.0)], plates=[])

@@ -350,11 +350,11 @@ def rename_column(old, new):
     return lambda names, rows: ([new if n == old else n for n in names], rows)
 
 
-def nan_run(column, start, count):
+def nan_run(column, start, count, value="nan"):
     def change(names, rows):
         j = names.index(column)
         for r in rows[start:start + count]:
-            r[j] = "nan"
+            r[j] = value
         return names, rows
     return change
 
@@ -385,9 +385,10 @@ def bad_dir(drive, tmp_path):
      ["bad.csv", "cannot recover the road under wheel", "add one of", "z_u_m"]),
     (rename_column("z_s_m", "z_s_mm"),
      ["bad.csv", "column 'z_s_mm'", "unit suffix", "name it '<channel>_<unit>'"]),
-    (nan_run("z_s_m", 100, 5), ["bad.csv", "column 'z_s_m'", "5 non-finite", "NaN"]),
+    (nan_run("z_s_m", 100, 5, "inf"), ["bad.csv", "column 'z_s_m'", "5 non-finite", "inf"]),
+    (nan_run("speed_mps", 100, 5), ["bad.csv", "column 'speed_mps'", "5 non-finite"]),
     (swap_rows(50), ["bad.csv", "time is not strictly increasing"]),
-], ids=["missing-channel", "unit-suffix", "nan-run", "time-order"])
+], ids=["missing-channel", "unit-suffix", "inf-run", "nan-speed", "time-order"])
 def test_bad_measurement(bad_dir, capsys, caplog, change, fragments):
     edit_csv(bad_dir / "m.csv", bad_dir / "bad.csv", change)
     before = listing(bad_dir)
@@ -398,8 +399,8 @@ def test_bad_measurement(bad_dir, capsys, caplog, change, fragments):
 
 
 def test_bad_measurement_lines_are_named(bad_dir, capsys, caplog):
-    """The NaN run and the time step out of order are located by their line in the file."""
-    first = edit_csv(bad_dir / "m.csv", bad_dir / "nan.csv", nan_run("z_s_m", 100, 5))
+    """The inf run and the time step out of order are located by their line in the file."""
+    first = edit_csv(bad_dir / "m.csv", bad_dir / "nan.csv", nan_run("z_s_m", 100, 5, "inf"))
     _, _, lines = cli(capsys, caplog, "estimate", bad_dir / "nan.csv", "--out", bad_dir / "e.csv")
     assert f"from line {first + 100}" in lines[0]
     first = edit_csv(bad_dir / "m.csv", bad_dir / "time.csv", swap_rows(50))
@@ -407,6 +408,16 @@ def test_bad_measurement_lines_are_named(bad_dir, capsys, caplog):
                       "--out", bad_dir / "e.csv")
     assert f"at line {first + 51}" in lines[0]
     assert not (bad_dir / "e.csv").exists()
+
+
+def test_a_nan_run_in_a_channel_is_a_bridged_gap(bad_dir, capsys, caplog):
+    """A sensor channel's NaN run is a gap (docs/robustness.md): the estimate is written and
+    says where it was bridged."""
+    edit_csv(bad_dir / "m.csv", bad_dir / "gap.csv", nan_run("z_s_m", 100, 5))
+    code, _, _ = cli(capsys, caplog, "estimate", bad_dir / "gap.csv", "--out", bad_dir / "e.csv")
+    assert code == 0
+    header = (bad_dir / "e.csv").read_text(encoding="utf-8").split("\ntime_s", 1)[0]
+    assert 'missing_samples":5,' in header
 
 
 @pytest.mark.parametrize("argv", [

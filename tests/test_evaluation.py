@@ -162,8 +162,9 @@ def test_as_dict_and_summary(road):
     x, u = road
     res = accuracy(u[:, None], drive(u[:, None]), wheels=WHEEL, plates=[])
     d = res.as_dict()
-    assert set(d) == {"rms_mm", "corr", "band_db", "plates_err_mm", "per_wheel"}
-    assert set(d["per_wheel"]["wheel"]) == {"rms_mm", "corr", "band_db", "plates_err_mm"}
+    assert set(d) == {"rms_mm", "corr", "band_db", "plates_err_mm", "per_wheel", "absolute_mm"}
+    assert set(d["per_wheel"]["wheel"]) == {"rms_mm", "corr", "band_db", "plates_err_mm",
+                                            "absolute_mm"}
     # The plain form carries the metrics' values, and survives JSON.
     assert json.loads(json.dumps(d)) == d
     assert (d["rms_mm"], d["corr"], d["band_db"], d["plates_err_mm"]) == (
@@ -171,10 +172,11 @@ def test_as_dict_and_summary(road):
     wheel = res.per_wheel["wheel"]
     assert d["per_wheel"]["wheel"] == {"rms_mm": wheel.rms_mm, "corr": wheel.corr,
                                        "band_db": wheel.band_db,
-                                       "plates_err_mm": wheel.plates_err_mm}
+                                       "plates_err_mm": wheel.plates_err_mm,
+                                       "absolute_mm": wheel.absolute_mm}
     # One wheel: the vehicle-level figures are that wheel's.
     assert Accuracy(wheel.rms_mm, wheel.corr, wheel.band_db, wheel.plates_err_mm,
-                    res.per_wheel) == res
+                    res.per_wheel, absolute_mm=wheel.absolute_mm) == res
     text = summarize({"perfect": res, "broken": "diverged: residual"})
     header, perfect, broken = text.splitlines()
     assert header.split() == ["estimator", "rms_mm", "corr", "PO_dB", "MO_dB", "GO_dB",

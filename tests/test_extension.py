@@ -440,13 +440,17 @@ def test_baked_variant_needs_the_default_parameters():
         Observer("quarter_car", "sta", "implicit", params="golden", baked=True)
 
 
-def test_nan_measurement_is_a_data_error_naming_channel_and_sample(measurements):
+def test_infinite_measurement_is_a_data_error_naming_channel_and_sample(measurements):
+    """A NaN is a gap the observer bridges (tests/test_robustness.py); an infinity is broken."""
     m = measurements["quarter_car"]
     channel = next(iter(m.channels))
     values = m.channels[channel].copy()
     values[1234] = np.nan
-    broken = dataclasses.replace(m, channels={**m.channels, channel: values})
     ob = observer("quarter_car", "sta", "implicit")
+    bridged = ob.run(dataclasses.replace(m, channels={**m.channels, channel: values}))
+    assert not bridged.valid[1234] and bridged.valid.sum() == len(m) - 1
+    values[1234] = np.inf
+    broken = dataclasses.replace(m, channels={**m.channels, channel: values})
     with pytest.raises(DataError, match=f"channel '{channel}' is NaN or infinite at sample 1234"):
         ob.run(broken)
     Y = ob.measured(m)[:50].copy()

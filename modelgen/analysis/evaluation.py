@@ -55,6 +55,7 @@ Array = NDArray[np.float64]
 DEFAULT_SKIP_M = 100.0
 DEFAULT_BAND = (0.5, 50.0)
 PLATE_WINDOW_M = 1.0
+ABSOLUTE_SEGMENT_M = 100.0
 
 
 @dataclass(frozen=True)
@@ -76,11 +77,12 @@ class WheelAccuracy:
     corr: float
     band_db: dict[str, float]
     plates_err_mm: list[float]
+    absolute_mm: float = float("nan")
 
     def as_dict(self) -> dict[str, Any]:
         """Plain-JSON form."""
         return {"rms_mm": self.rms_mm, "corr": self.corr, "band_db": dict(self.band_db),
-                "plates_err_mm": list(self.plates_err_mm)}
+                "plates_err_mm": list(self.plates_err_mm), "absolute_mm": self.absolute_mm}
 
 
 @dataclass
@@ -100,6 +102,10 @@ class Accuracy:
     per_wheel : dict of str to WheelAccuracy
     metadata : dict
         Free-form context (the benchmark stores the estimator's run time, ``seconds``).
+    absolute_mm : float
+        Mean over wheels of the RMS of the unfiltered error, its mean removed per
+        :data:`ABSOLUTE_SEGMENT_M` segment (mm): sees the sensor bias and drift the band-pass
+        hides.
     """
 
     rms_mm: float
@@ -108,11 +114,12 @@ class Accuracy:
     plates_err_mm: list[float]
     per_wheel: dict[str, WheelAccuracy] = field(default_factory=dict)
     metadata: dict[str, Any] = field(default_factory=dict)
+    absolute_mm: float = float("nan")
 
     def as_dict(self) -> dict[str, Any]:
         """Plain-JSON form: the keys of the benchmark's ``estimators`` entries."""
         return {"rms_mm": self.rms_mm, "corr": self.corr, "band_db": dict(self.band_db),
-                "plates_err_mm": list(self.plates_err_mm),
+                "plates_err_mm": list(self.plates_err_mm), "absolute_mm": self.absolute_mm,
                 "per_wheel": {k: v.as_dict() for k, v in self.per_wheel.items()}}
 
 
@@ -200,7 +207,16 @@ def _wheel_metrics(x: Array, est: Array, true: Array, skip_m: float,
     plates = [abs(plate_height(xs, e, c.start, c.length, ramp=c.ramp) -
                   plate_height(xs, t, c.start, c.length, ramp=c.ramp)) * 1e3
               for c in crossings]
-    return WheelAccuracy(rms, corr, band_db, plates)
+    return WheelAccuracy(rms, corr, band_db, plates, absolute_error_mm(xs, e - t))
+
+
+def absolute_error_mm(x: Array, err: Array, segment_m: float = ABSOLUTE_SEGMENT_M) -> float:
+    """RMS (mm) of an unfiltered error along a path after removing its mean per segment of
+    ``segment_m`` metres (a profile's level is arbitrary per segment; its slope and drift
+    within a segment are not)."""
+    seg = np.floor((x - x[0]) / segment_m).astype(np.int64)
+    means = np.bincount(seg, weights=err) / np.bincount(seg)
+    return float(np.sqrt(np.mean((err - means[seg]) ** 2)) * 1e3)
 
 
 def accuracy(estimate: Any, measurement: Any, *, truth_u: Array | None = None,
@@ -283,7 +299,8 @@ def accuracy(estimate: Any, measurement: Any, *, truth_u: Array | None = None,
     return Accuracy(float(np.mean([r.rms_mm for r in rows])),
                     float(np.mean([r.corr for r in rows])),
                     {b: float(np.mean([r.band_db[b] for r in rows])) for b in names},
-                    all_plates, per_wheel)
+                    all_plates, per_wheel,
+                    absolute_mm=float(np.mean([r.absolute_mm for r in rows])))
 
 
 def summarize(results: Mapping[str, Accuracy | str]) -> str:

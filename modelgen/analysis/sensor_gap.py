@@ -186,9 +186,10 @@ def sensor_gap(estimate: Any, measurement: Any, params: Any = None, *,
     gaps = {}
     for name, pred in predicted.items():
         meas = np.asarray(measurement.channels[name], dtype=float)[keep]
-        gap = meas - pred[keep]
+        there = ~np.isnan(meas)  # a gap in the recording is no evidence either way
+        meas, gap = meas[there], (meas - pred[keep])[there]
         spread, std, noise = float(np.std(meas)), float(np.std(gap)), sigmas.get(name)
-        excited = bool(np.std(pred[keep]) >= 0.1 * spread > 0) and (
+        excited = bool(np.std(pred[keep][there]) >= 0.1 * spread > 0) and (
             noise is None or spread > 2.0 * noise)
         gaps[name] = ChannelGap(float(np.sqrt(np.mean(gap**2))), std,
                                 std / spread if spread > 0 else float("inf"), noise, excited)

@@ -11,7 +11,7 @@ from modelgen.analysis.bench import SUITES
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``bench`` with one sub-command per suite module (``modelgen.analysis.bench.<suite>``)."""
     parser = subparsers.add_parser(
-        "bench", help="run a benchmark suite (accuracy, speed)",
+        "bench", help="run a benchmark suite (accuracy, robustness, speed, ecu, batch)",
         description="Benchmark suites. Figures are ratios and metrics measured in one run.")
     suites = parser.add_subparsers(dest="suite", metavar="SUITE", required=True)
     for name in SUITES:

@@ -37,12 +37,65 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=1, help="seed of road and noise")
     p.add_argument("--noise", type=float, default=1.0,
                    help="scale factor on the default noise sigmas (0: noise-free)")
+    p.add_argument("--truth-params", metavar="SET_OR_TOML",
+                   help="the vehicle that drives, when it differs from --params (which the "
+                   "file names for the estimators)")
+    p.add_argument("--perturb", metavar="KEY=FACTOR,...",
+                   help="scale the truth's parameters: a group (body_mass, body_inertia, "
+                   "unsprung_mass, suspension_stiffness, suspension_damping, tyre_stiffness, "
+                   "tyre_damping) or a name pattern, e.g. body_mass=1.2,suspension_damping=0.7")
+    p.add_argument("--bias", type=float, default=0.0,
+                   help="offset every channel by a factor times its noise sigma")
+    p.add_argument("--drift", type=float, default=0.0,
+                   help="drift every channel by a factor times its noise sigma per s")
+    p.add_argument("--dropouts", metavar="SECONDS/EVERY",
+                   help="NaN runs SECONDS long, one every EVERY seconds on average, e.g. "
+                   "0.05/10")
     p.add_argument("--gps", metavar="LAT,LON[,HEADING]",
                    help="attach a synthetic GPS track (lat_deg, lon_deg channels) starting at "
                    "LAT,LON degrees along HEADING degrees from north (the road is straight)")
     p.add_argument("--out", type=Path, required=True, help="measurement file (.csv or .mf4)")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.set_defaults(func=run)
+
+
+def _factors(text: str) -> dict[str, float]:
+    out = {}
+    for item in filter(None, (t.strip() for t in text.split(","))):
+        key, sep, value = item.partition("=")
+        try:
+            out[key.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not key.strip():
+            raise SpecError(f"--perturb: expected KEY=FACTOR (e.g. body_mass=1.2), got "
+                            f"{item!r}")
+    return out
+
+
+def _world_changes(args: argparse.Namespace) -> dict[str, object]:
+    """Scenario fields from --truth-params, --perturb, --bias, --drift and --dropouts."""
+    from modelgen.world.faults import SensorFaults
+
+    changes: dict[str, object] = {}
+    if args.truth_params:
+        changes["truth_params"] = args.truth_params
+    if args.perturb:
+        changes["perturb"] = _factors(args.perturb)
+    dropout_s, every_s = 0.0, 10.0
+    if args.dropouts:
+        length, sep, every = args.dropouts.partition("/")
+        try:
+            dropout_s, every_s = float(length), float(every)
+        except ValueError:
+            sep = ""
+        if not sep:
+            raise SpecError(f"--dropouts: expected SECONDS/EVERY (e.g. 0.05/10), got "
+                            f"{args.dropouts!r}")
+    if args.bias or args.drift or dropout_s:
+        changes["faults"] = SensorFaults(bias=args.bias, drift=args.drift, dropout_s=dropout_s,
+                                         dropout_every_s=every_s)
+    return changes
 
 
 def run(args: argparse.Namespace) -> int:
@@ -68,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
     changes = {k: v for k, v in (("speed_kmh", args.speed), ("length_m", args.length),
                                  ("rate_hz", args.rate), ("road_class", args.road_class),
                                  ("params", args.params)) if v is not None}
-    sc = replace(sc, **changes)
+    sc = replace(sc, **changes, **_world_changes(args))
     load_model(sc.vehicle).load_parameters(sc.params)  # a bad --params fails before any output
     road = _road(args.road, sc) if args.road else None
     log.info("simulating %s: %s, %.1f km/h, %.0f m at %.0f Hz", sc.name, sc.vehicle,

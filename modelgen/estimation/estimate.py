@@ -35,6 +35,10 @@ class Estimate:
         ``residual`` (y - q_hat), ``w_hat`` (estimate of G zeta), ``injection``.
     layout : ObserverLayout
     inputs : tuple of str
+    metadata : dict
+    valid : ndarray (N,) bool or None
+        False where the measurement had a gap (or the observer settled after a restart,
+        :mod:`modelgen.estimation.gaps`); ``u`` there is interpolated. None: every sample is.
     """
 
     vehicle: str
@@ -51,6 +55,7 @@ class Estimate:
     layout: ObserverLayout
     inputs: tuple[str, ...]
     metadata: dict[str, Any] = field(default_factory=dict)
+    valid: NDArray[np.bool_] | None = None
 
     @property
     def final_state(self) -> Array:

@@ -15,7 +15,7 @@ from typing import Any
 
 from modelgen.errors import DataError
 from modelgen.model.library import is_vehicle_path
-from modelgen.model.parameters import ParameterSet
+from modelgen.model.parameters import ParameterSet, check_value
 from modelgen.model.vehicle import VehicleModel, load_model
 
 log = logging.getLogger("modelgen")
@@ -78,8 +78,11 @@ def recorded_parameters(meta: Mapping[str, Any], model: VehicleModel, where: str
         log.debug("parameters: %s (%s), as given", chosen.name, chosen.path)
         return chosen
     file, name = meta.get("params_file"), meta.get("params")
+    values = meta.get("estimator_param_values")
     if file and Path(str(file)).is_file():
         chosen = model.load_parameters(Path(str(file)))
+    elif isinstance(values, Mapping):
+        chosen = recorded_values(values, model, str(name or "recorded"), where)
     elif name and str(name) in model.parameter_sets():
         chosen = model.load_parameters(str(name))
     elif name or file:
@@ -93,6 +96,20 @@ def recorded_parameters(meta: Mapping[str, Any], model: VehicleModel, where: str
         return chosen
     log.debug("parameters: %s (%s), as the file names", chosen.name, chosen.path)
     return chosen
+
+
+def recorded_values(values: Mapping[str, Any], model: VehicleModel, name: str, where: str
+                    ) -> ParameterSet:
+    """A parameter set from values a file recorded (``estimator_param_values``), checked
+    against the vehicle's parameters like a parameter file."""
+    declared = {p.name: p for p in model.parameters}
+    if set(values) != set(declared):
+        raise DataError(f"{where}: estimator_param_values has {sorted(values)}, but "
+                        f"{model.name} has {sorted(declared)}; pass --params SET_OR_FILE")
+    checked = {k: check_value(f"{where}: estimator_param_values.{k}", declared[k], values[k])
+               for k in declared}
+    return ParameterSet(model.name, name, checked, dict.fromkeys(checked, f"recorded in {where}"),
+                        "<recorded>")
 
 
 def source_of(measurement: Any) -> str:

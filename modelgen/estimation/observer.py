@@ -24,6 +24,15 @@ from modelgen import __version__
 from modelgen.errors import CoreError, DataError, SpecError
 from modelgen.estimation.estimate import Estimate
 from modelgen.estimation.gain_design import design_bounds
+from modelgen.estimation.gaps import (
+    BRIDGES,
+    DEFAULT_MAX_GAP_S,
+    RECOVER_S,
+    GapPlan,
+    gap_plan,
+    prediction,
+    run_bridged,
+)
 from modelgen.estimation.preprocess import checked_plan, measured_coordinates
 from modelgen.metrics.iso8608 import ROAD_CLASSES
 from modelgen.model.parameters import ParameterSet
@@ -89,6 +98,12 @@ class Observer:
         ISO 8608 class (A-H) the automatic gains are designed for.
     margin : float
         Safety factor (>= 1) of the automatic gains.
+    max_gap_s : float
+        Gaps (NaN runs in y) up to this long are bridged; after a longer one the observer
+        restarts (:mod:`modelgen.estimation.gaps`).
+    bridge : {"interpolate", "predict"}
+        How :meth:`run` bridges a gap: interpolated between the samples either side (offline),
+        or the observer's own prediction (causal; :meth:`stream` always predicts).
 
     Raises
     ------
@@ -101,7 +116,8 @@ class Observer:
                  params: str | Path | ParameterSet | None = None, *,
                  precision: Precision = "f64", baked: bool = False, dt: float | None = None,
                  speed: float | None = None, road_class: str = "C",
-                 margin: float = DEFAULT_MARGIN) -> None:
+                 margin: float = DEFAULT_MARGIN, max_gap_s: float = DEFAULT_MAX_GAP_S,
+                 bridge: str = "interpolate") -> None:
         self.method, self.scheme = check_method(method), check_scheme(scheme)
         self.precision = check_precision(precision)
         if not isinstance(baked, bool):
@@ -114,6 +130,13 @@ class Observer:
         if isinstance(margin, bool) or not isinstance(margin, int | float) or \
                 not (math.isfinite(margin) and margin >= 1.0):
             raise SpecError(f"margin must be a number >= 1, got {margin!r}")
+        if isinstance(max_gap_s, bool) or not isinstance(max_gap_s, int | float) or \
+                not (math.isfinite(max_gap_s) and max_gap_s >= 0):
+            raise SpecError(f"max_gap_s must be a number >= 0 s, got {max_gap_s!r}")
+        self.max_gap_s = float(max_gap_s)
+        if bridge not in BRIDGES:
+            raise SpecError(f"bridge must be one of {', '.join(BRIDGES)}, got {bridge!r}")
+        self.bridge = bridge
         if params is not None and not isinstance(params, str | Path | ParameterSet):
             raise SpecError(f"params must be a parameter set name, a TOML path or a "
                             f"ParameterSet, got {params!r}")
@@ -229,7 +252,7 @@ class Observer:
         if measurement.vehicle != self.model.name:
             raise DataError(f"measurement is of vehicle {measurement.vehicle!r}, the observer "
                             f"of {self.model.name!r}")
-        measurement.validate()
+        measurement.validate(gaps=True)
         plan, record = checked_plan(measurement, self.model, self.params)
         Y = measured_coordinates(measurement, self.model, self.params, plan=plan)
         return np.ascontiguousarray(Y, dtype=np.float64), record
@@ -278,6 +301,12 @@ class Observer:
         design = self._design_for(measurement)
         p = self.parameter_vector(design["gains"], design["speed_mps"])
         dt = self._sample_time(measurement, design)
+        if np.isnan(Y).any():
+            gaps = self._gap_plan(Y, dt, self.bridge)
+            X, OUT = run_bridged(lambda Yc, x: self.run_arrays(Yc, p, dt, x),
+                                 self.initial_state, self._predictor(design, dt), Y, gaps, x0,
+                                 self.bridge)
+            return self._estimate(measurement, X, OUT, check, design, sensors, gaps)
         if progress is None:
             X, OUT = self.run_arrays(Y, p, dt, x0)
         else:
@@ -321,6 +350,9 @@ class Observer:
         prepared = []
         for m in measurements:
             Y, sensors = self._measured(m)
+            if np.isnan(Y).any():
+                raise DataError(f"{m.metadata.get('source', 'a drive')} has gaps (NaN) in y: "
+                                "run_many runs whole drives in lanes; run it with run()")
             design = self._design_for(m)
             p = self.parameter_vector(design["gains"], design["speed_mps"])
             dt = self._sample_time(m, design)
@@ -380,9 +412,16 @@ class Observer:
                 design = self.design(piece.dt, float(np.mean(piece.speed)))
             Y, sensors = self._measured(piece)
             p = self.parameter_vector(design["gains"], design["speed_mps"])
-            X, OUT = self.run_arrays(Y, p, self._sample_time(piece, design), x0)
+            dt = self._sample_time(piece, design)
+            gaps = self._gap_plan(Y, dt, "predict") if np.isnan(Y).any() else None
+            if gaps is None:
+                X, OUT = self.run_arrays(Y, p, dt, x0)
+            else:  # a piece does not know the next one: causal bridging
+                X, OUT = run_bridged(lambda Yc, x, p=p, dt=dt: self.run_arrays(Yc, p, dt, x),
+                                     self.initial_state, self._predictor(design, dt), Y, gaps,
+                                     x0, "predict")
             x0 = X[-1]
-            yield self._estimate(piece, X, OUT, check, design, sensors)
+            yield self._estimate(piece, X, OUT, check, design, sensors, gaps)
 
     def run_oracle(self, measurement: Measurement, x0: Array | None = None,
                    check: bool = True) -> Estimate:
@@ -394,26 +433,54 @@ class Observer:
         p = self.parameter_vector(design["gains"], design["speed_mps"])
         if self.baked:
             p = np.concatenate([self.model.parameter_vector(self.params), p])
-        res = run_oracle(self.model, self.method, self.scheme, Y, p,
-                         self._sample_time(measurement, design), x0=x0,
-                         residual_bound=DIVERGENCE_BOUND if check else math.inf)
-        OUT = np.hstack([res[g] for g, _ in self.layout.outputs])
-        return self._estimate(measurement, res["states"], OUT, check, design, sensors)
+        dt = self._sample_time(measurement, design)
+        bound = DIVERGENCE_BOUND if check else math.inf
+
+        def oracle(Yc: Array, x: Array | None) -> tuple[Array, Array]:
+            res = run_oracle(self.model, self.method, self.scheme, Yc, p, dt, x0=x,
+                             residual_bound=bound)
+            return res["states"], np.hstack([res[g] for g, _ in self.layout.outputs])
+
+        if np.isnan(Y).any():
+            gaps = self._gap_plan(Y, dt, self.bridge)
+            X, OUT = run_bridged(oracle, self.initial_state, self._predictor(design, dt), Y,
+                                 gaps, x0, self.bridge)
+            return self._estimate(measurement, X, OUT, check, design, sensors, gaps)
+        X, OUT = oracle(Y, x0)
+        return self._estimate(measurement, X, OUT, check, design, sensors)
+
+    def _gap_plan(self, Y: Array, dt: float, bridge: str) -> GapPlan:
+        return gap_plan(Y, dt, self.max_gap_s, recover_s=RECOVER_S if bridge == "predict"
+                        else 0.0)
+
+    def _predictor(self, design: Mapping[str, Any], dt: float) -> Callable[[Array], Array]:
+        """The observer's own one-step prediction of y from its state
+        (:func:`modelgen.estimation.gaps.prediction`), at the drive's speed."""
+        linear, _ = compiled_linear_model(self.model, self.drive_parameters(design["speed_mps"]))
+        n = self.layout.ny
+        return lambda x: prediction(self.method, self.scheme, x, n, dt, linear.M, linear.B,
+                                    linear.K)
 
     def _estimate(self, measurement: Measurement, X: Array, OUT: Array, check: bool,
-                  design: Mapping[str, Any], sensors: Mapping[str, Any]) -> Estimate:
+                  design: Mapping[str, Any], sensors: Mapping[str, Any],
+                  gaps: GapPlan | None = None) -> Estimate:
         groups, start = {}, 0
         for name, names in self.layout.outputs:
             groups[name] = OUT[:, start:start + len(names)]
             start += len(names)
         if check:
             check_divergence(self.layout, groups["residual"], X, measurement.dt, self.core_name)
+        meta = {**self.provenance(design, measurement), "sensors": dict(sensors)}
+        valid, u = None, groups["u"]
+        if gaps is not None:
+            valid = gaps.valid
+            meta["gaps"] = {**gaps.record(measurement.dt), "max_gap_s": self.max_gap_s,
+                            "bridge": self.bridge}
         return Estimate(self.model.name, self.method, self.scheme, measurement.time,
-                        measurement.distance, X, groups["zeta"], groups["u"], groups["q_hat"],
+                        measurement.distance, X, groups["zeta"], u, groups["q_hat"],
                         groups["qd_hat"], {k: groups[k] for k in ("residual", "w_hat",
                                                                   "injection")},
-                        self.layout, self.model.inputs,
-                        {**self.provenance(design, measurement), "sensors": dict(sensors)})
+                        self.layout, self.model.inputs, meta, valid)
 
     def provenance(self, design: Mapping[str, Any], measurement: Measurement | None = None
                    ) -> dict[str, Any]:

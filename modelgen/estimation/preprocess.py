@@ -60,6 +60,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from modelgen.errors import DataError
+from modelgen.estimation.gaps import interpolated_measurement
 from modelgen.model.parameters import ParameterSet
 from modelgen.model.vehicle import VehicleModel
 from modelgen.runtime.core import compiled_model
@@ -556,9 +557,31 @@ def measured_coordinates(meas: Any, model: VehicleModel, params: ParameterSet,
         Naming the coordinates left undetermined and the channels that would determine them.
     """
     plan = reconstruction(meas, model, params) if plan is None else plan
-    b = np.column_stack([_channel(meas, n, plan) for n in plan.channels])
+    raw_channels = [np.asarray(meas.channels[n], dtype=np.float64) for n in plan.channels]
+    lost = np.column_stack([np.isnan(c) for c in raw_channels])
+    if lost.any():
+        # A gap goes through the filters interpolated (the integrations and the pre-filter's
+        # phase removal would spread NaN over the whole record); each coordinate is then
+        # missing where a channel it is made of was.
+        meas = interpolated_measurement(meas)
+    columns = [_channel(meas, n, plan) for n in plan.channels]
     if plan.direct:
+        b = np.column_stack(columns)
+        b[lost] = np.nan
         return b
+    Y = _combined(meas, plan, columns, longest_wave_m)
+    if lost.any():
+        uses = np.abs(plan.G) > 0  # (n_q, n_channels)
+        if plan.dynamic is not None:
+            uses[list(plan.dynamic.unknown), :] = True
+        Y[(lost.astype(np.int64) @ uses.T.astype(np.int64)) > 0] = np.nan
+    return Y
+
+
+def _combined(meas: Any, plan: Reconstruction, columns: list[Array], longest_wave_m: float
+              ) -> Array:
+    """y from the channels of a plan that is not direct: integrate, combine, zero dynamics."""
+    b = np.column_stack(columns)
     dt, speed = meas.dt, float(np.mean(meas.speed))
     integrated = [k for k, flag in enumerate(plan.integrated) if flag]
     raw = b.copy()

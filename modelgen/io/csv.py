@@ -138,8 +138,15 @@ def _check_schema(names: list[str], where: str, travel: bool = False) -> None:
 
 def _check_values(data: np.ndarray, names: list[str], first_line: int, where: str,
                   label: str = "line") -> None:
-    """Finite values and strictly increasing time; row 0 is ``label`` number ``first_line``."""
+    """Finite values and strictly increasing time; row 0 is ``label`` number ``first_line``.
+
+    A sensor channel may hold NaN (``nan`` in the file): a gap, samples the logger lost, which
+    the estimators bridge; time, speed and distance may not, and no value may be infinite."""
     bad = ~np.isfinite(data)
+    exact = [j for j, n in enumerate(names) if n == TIME_COLUMN or n in _TRAVEL_COLUMNS]
+    gaps = np.isnan(data)
+    gaps[:, exact] = False
+    bad &= ~gaps
     if bad.any():
         cols = [j for j in range(data.shape[1]) if bad[:, j].any()]
         j = min(cols, key=lambda c: int(np.argmax(bad[:, c])))

@@ -76,8 +76,13 @@ class Measurement:
             )
         return self.channels[name]
 
-    def validate(self, rtol: float = 1e-6) -> None:
-        """Check shapes, finiteness and a uniform, increasing time base (DataError)."""
+    def validate(self, rtol: float = 1e-6, gaps: bool = False) -> None:
+        """Check shapes, finiteness and a uniform, increasing time base (DataError).
+
+        ``gaps``: sensor channels may hold NaN runs (samples the logger lost; the observers
+        bridge them, :mod:`modelgen.estimation.gaps`); time, distance and speed may not, and
+        no value may be infinite or a channel entirely NaN.
+        """
         n = self.time.size
         if n < 2:
             raise DataError(f"a measurement needs at least 2 samples, got {n}")
@@ -96,7 +101,12 @@ class Measurement:
                              **self.channels}.items():
             if values.shape != (n,):
                 raise DataError(f"channel {name!r} has shape {values.shape}, expected ({n},)")
-            nonfinite = np.flatnonzero(~np.isfinite(values))
+            bad = ~np.isfinite(values)
+            if gaps and name in self.channels:
+                if np.isnan(values).all():
+                    raise DataError(f"channel {name!r} is NaN at every sample")
+                bad = np.isinf(values)
+            nonfinite = np.flatnonzero(bad)
             if nonfinite.size:
                 raise DataError(f"channel {name!r} is NaN or infinite at sample "
                                 f"{int(nonfinite[0])} ({nonfinite.size} samples in all)")

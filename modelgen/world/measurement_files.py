@@ -154,7 +154,7 @@ def _measurement(path: Path, table: Any, vehicle: str | None, speed_kmh: float |
     meas = Measurement(str(vehicle), str(meta.get("sensors", "file")), table.time, distance,
                        speed, columns, None, meta)
     try:
-        meas.validate()
+        meas.validate(gaps=True)  # NaN runs are gaps: the estimators bridge them
     except DataError as exc:
         raise DataError(f"{path}: {exc}") from None
     return meas

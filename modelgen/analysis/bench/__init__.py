@@ -1,3 +1,4 @@
-"""Benchmark suites behind ``modelgen bench``, one module each (accuracy, speed, ecu, batch)."""
+"""Benchmark suites behind ``modelgen bench``, one module each (accuracy, robustness, speed,
+ecu, batch)."""
 
-SUITES = ("accuracy", "speed", "ecu", "batch")
+SUITES = ("accuracy", "robustness", "speed", "ecu", "batch")

@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from modelgen.errors import DataError, SpecError
 from modelgen.estimation.baselines import BaselineEstimate
+from modelgen.estimation.gaps import interpolated_measurement
 
 Array = NDArray[np.float64]
 DEFAULT_LONGEST_WAVE = 100.0
@@ -111,7 +112,10 @@ def inertial_profile(measurement: Any, *, longest_wave_m: float = DEFAULT_LONGES
         raise DataError(f"the inertial profiler needs per tyre a body accelerometer and a laser "
                         f"above it; missing {', '.join(lacking)}; present: "
                         f"{', '.join(measurement.channels)}")
-    measurement.validate()
+    measurement.validate(gaps=True)
+    if any(np.isnan(v).any() for v in measurement.channels.values()):
+        # offline, as the observers' default bridge: each gap interpolated between its ends
+        measurement = interpolated_measurement(measurement)
     time = np.asarray(measurement.time, float)
     speed = np.asarray(measurement.speed, float)
     dt = float(time[1] - time[0])

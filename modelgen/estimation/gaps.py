@@ -1,0 +1,229 @@
+"""Gaps in the measurement: samples where a coordinate of y is missing (NaN).
+
+Real recordings drop samples. A *short* gap (a NaN run up to ``max_gap_s``, default
+:data:`DEFAULT_MAX_GAP_S`) is bridged in one of two ways:
+
+* ``interpolate`` (offline, the default of :meth:`~modelgen.estimation.observer.Observer.run`:
+  the whole recording is there): the missing coordinate is interpolated linearly between the
+  samples either side and the observer runs through it as through data. Measured on
+  lcpc-plates (a 50 ms gap in one channel every 10 s): +0.3 % RMS for smo1-implicit.
+* ``predict`` (causal, sample by sample as on an ECU, and
+  :meth:`~modelgen.estimation.observer.Observer.stream`): at each missing sample the observer
+  is given, in place of the missing coordinate, its own one-step prediction of it -- the value
+  that makes its output error zero -- so it runs open loop on its model, with no output
+  injection from that coordinate, and resumes sliding when the data come back (about 0.1 s
+  later: the road error there reaches mm, +12 % RMS for smo1-implicit in the same case).
+
+A *long* gap is bridged the same way and the observer is then restarted from the first sample
+after it (its start state, as at the start of a drive). The estimate marks as not valid every
+sample where a coordinate was missing, with ``predict`` the :data:`RECOVER_S` seconds after each
+gap (the observer re-entering its sliding mode), and the :data:`SETTLE_S` seconds after a
+restart.
+
+The prediction, for the state x_{k-1} after sample k-1 (blocks of the method's catalog entry,
+:mod:`modelgen.observers.methods`):
+
+* explicit schemes compare y_k with the position block at k: y = x1;
+* implicit schemes compare y_k with the one-step prediction: y = x1 + dt x2 (smo1), with
+  + dt^2 z2 for the differentiators (hosm, hosm-model), and for the model-based implicit steps
+  (sta, hosm-model), whose prediction holds dt^2 f(y, x2) with f = -M^-1 (B x2 + K y), the
+  linear solve (I + dt^2 M^-1 K) y = x1 + dt x2 (+ dt^2 z2) - dt^2 M^-1 B x2.
+
+The same function drives the compiled core and the NumPy oracle, so both bridge a gap with the
+same arithmetic.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from modelgen.errors import DataError, SpecError
+
+Array = NDArray[np.float64]
+DEFAULT_MAX_GAP_S = 0.05
+SETTLE_S = 0.5
+#: After a bridged gap the observer slides again within about 0.1 s (measured on lcpc-plates:
+#: the road error is back below 0.01 mm 100-150 samples after a 50 ms gap at 1 kHz).
+RECOVER_S = 0.15
+BRIDGES = ("interpolate", "predict")
+#: Implicit methods whose output error contains the model's acceleration f(y, rate).
+MODEL_IN_PREDICTION = frozenset({"sta", "hosm-model"})
+
+
+@dataclass(frozen=True)
+class GapPlan:
+    """Where y is missing and what the run does about it.
+
+    Attributes
+    ----------
+    missing : ndarray (N, n_q) bool
+    restarts : tuple of int
+        Samples at which the observer restarts (the first after each long gap).
+    valid : ndarray (N,) bool
+        False where a coordinate was missing and during the settling after a restart.
+    longest_s : float
+        The longest gap (s).
+    """
+
+    missing: NDArray[np.bool_]
+    restarts: tuple[int, ...]
+    valid: NDArray[np.bool_]
+    longest_s: float
+
+    @property
+    def any(self) -> bool:
+        return bool(self.missing.any())
+
+    def record(self, dt: float) -> dict[str, object]:
+        """Plain data for an estimate's metadata."""
+        return {"missing_samples": int(self.missing.any(axis=1).sum()),
+                "invalid_samples": int((~self.valid).sum()), "longest_gap_s": self.longest_s,
+                "restarts_s": [round(k * dt, 9) for k in self.restarts]}
+
+
+def _runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """(first, end) of each run of True."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
+
+
+def gap_plan(Y: Array, dt: float, max_gap_s: float = DEFAULT_MAX_GAP_S,
+             settle_s: float = SETTLE_S, recover_s: float = RECOVER_S) -> GapPlan:
+    """The :class:`GapPlan` of a measurement y (N, n_q) with NaN where a value is missing.
+
+    Raises
+    ------
+    DataError
+        If a value is infinite, or a coordinate is missing at every sample.
+    SpecError
+        For a negative ``max_gap_s`` or ``settle_s``.
+    """
+    if not (max_gap_s >= 0 and settle_s >= 0 and recover_s >= 0):
+        raise SpecError(f"max_gap_s, settle_s and recover_s must be >= 0 s, got "
+                        f"{max_gap_s!r}, {settle_s!r}, {recover_s!r}")
+    if np.isinf(Y).any():
+        k, j = np.argwhere(np.isinf(Y))[0]
+        raise DataError(f"y is infinite at sample {k}, coordinate {j}: a gap is NaN, an "
+                        "infinity is a broken value")
+    missing = np.isnan(Y)
+    empty = np.flatnonzero(missing.all(axis=0))
+    if empty.size:
+        raise DataError(f"coordinate {int(empty[0])} of y is missing at every sample")
+    row = missing.any(axis=1)
+    valid = ~row
+    restarts, longest = [], 0.0
+    settle, recover = int(round(settle_s / dt)), int(round(recover_s / dt))
+    for first, end in _runs(row):
+        longest = max(longest, (end - first) * dt)
+        valid[end:end + recover] = False
+        if first == 0 or (end - first) * dt > max_gap_s + 1e-12:
+            if end < Y.shape[0]:
+                restarts.append(int(end))
+                valid[end:end + settle] = False
+    return GapPlan(missing, tuple(restarts), valid, longest)
+
+
+def prediction(method: str, scheme: str, x: Array, n: int, dt: float, M: Array, B: Array,
+               K: Array) -> Array:
+    """The y (n_q,) that zeroes a method's output error at the next sample (module doc).
+
+    Parameters
+    ----------
+    method, scheme : str
+    x : (n_x,) the state after the previous sample (the first blocks: position, rate, ...)
+    n : int, n_q
+    dt : float, s
+    M, B, K : (n_q, n_q) the model's matrices
+    """
+    x1, x2 = x[:n], x[n:2 * n]
+    if scheme == "explicit":
+        return x1.copy()
+    a = x1 + dt * x2
+    if method in ("hosm", "hosm-model"):
+        a = a + dt * dt * x[2 * n:3 * n]
+    if method not in MODEL_IN_PREDICTION:
+        return a
+    Minv = np.linalg.inv(M)
+    rhs = a - dt * dt * (Minv @ (B @ x2))
+    return np.linalg.solve(np.eye(n) + dt * dt * (Minv @ K), rhs)
+
+
+def interpolated(Y: Array) -> Array:
+    """Y with each column's NaN runs replaced by linear interpolation between the samples
+    either side (held at the ends)."""
+    out = np.array(Y, dtype=np.float64)
+    idx = np.arange(out.shape[0])
+    for j in range(out.shape[1]):
+        gap = np.isnan(out[:, j])
+        if gap.any():
+            out[gap, j] = np.interp(idx[gap], idx[~gap], out[~gap, j])
+    return out
+
+
+def interpolated_measurement(meas: Any) -> Any:
+    """A copy of a Measurement whose channels' NaN runs are interpolated (:func:`interpolated`);
+    the truth and metadata are shared."""
+    channels = {n: interpolated(np.asarray(v, np.float64)[:, None])[:, 0]
+                for n, v in meas.channels.items()}
+    return replace(meas, channels=channels)
+
+
+def run_bridged(run: Callable[[Array, Array | None], tuple[Array, Array]],
+                start: Callable[[Array], Array], predict: Callable[[Array], Array],
+                Y: Array, plan: GapPlan, x0: Array | None = None,
+                bridge: str = "interpolate") -> tuple[Array, Array]:
+    """States (N, n_x) and outputs (N, n_out) of a run over y with gaps.
+
+    Parameters
+    ----------
+    run : callable (Y_chunk, x0 or None) -> (X, OUT)
+        The observer over consecutive samples (the compiled core or the oracle).
+    start : callable y0 -> x0, the start state at a sample.
+    predict : callable x_prev -> y (n_q,), :func:`prediction` bound to the observer.
+    Y : (N, n_q) with NaN at the missing values.
+    plan : GapPlan
+    x0 : the state to continue from (None: start at the first sample).
+    bridge : {"interpolate", "predict"}
+        Offline, the whole recording is known: a missing value is interpolated between the
+        samples either side. Causal (sample by sample, as on an ECU): the observer's own
+        prediction.
+    """
+    if bridge not in BRIDGES:
+        raise SpecError(f"bridge must be one of {', '.join(BRIDGES)}, got {bridge!r}")
+    Y = interpolated(Y) if bridge == "interpolate" else np.array(Y, dtype=np.float64)
+    if bridge == "predict":
+        # Before the first full sample there is nothing to predict from: hold the first value
+        # each coordinate has (those samples are marked not valid).
+        for j in range(Y.shape[1]):
+            col = Y[:, j]
+            first = int(np.flatnonzero(~np.isnan(col))[0])
+            col[:first] = col[first]
+    predicted = plan.missing.any(axis=1) if bridge == "predict" else \
+        np.zeros(Y.shape[0], dtype=bool)
+    restarts = set(plan.restarts)
+    states, outs = [], []
+    k, n = 0, Y.shape[0]
+    state = x0
+    while k < n:
+        if k in restarts:
+            state = start(Y[k])
+        end = k + 1
+        if predicted[k] and k > 0:
+            y = Y[k].copy()
+            gap = plan.missing[k]
+            y[gap] = predict(state)[gap]
+            X, OUT = run(y[None, :], state)
+        else:
+            while end < n and not predicted[end] and end not in restarts:
+                end += 1
+            X, OUT = run(Y[k:end], state)
+        states.append(X)
+        outs.append(OUT)
+        state = X[-1]
+        k = end
+    return np.vstack(states), np.vstack(outs)
