@@ -18,10 +18,11 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "modelgen"
 #: Bottom up: a module may import its own layer and the ones before it.
 LAYERS = ("errors", "io", "metrics", "model", "observers", "codegen", "runtime", "world",
-          "estimation", "ecu", "fleet", "analysis", "cli")
+          "estimation", "identification", "ecu", "fleet", "analysis", "cli")
 FACADE = {"modelgen", "modelgen.__main__", "modelgen.mechanics"}
-#: The only modules allowed to import CasADi.
-CASADI_LAYER = "codegen"
+#: The only layers allowed to import CasADi: the code generator and the identification (its
+#: IPOPT fits), both offline tools.
+CASADI_LAYERS = ("codegen", "identification")
 
 
 def layer_of(module: str) -> str | None:
@@ -94,9 +95,9 @@ def test_only_codegen_imports_casadi():
     for name, path in modules().items():
         text = path.read_text(encoding="utf-8")
         if re.search(r"^\s*(import casadi|from casadi)", text, re.M) and \
-                layer_of(name) != CASADI_LAYER:
+                layer_of(name) not in CASADI_LAYERS:
             offenders.append(name)
-    assert not offenders, f"CasADi imported outside {CASADI_LAYER}/: {offenders}"
+    assert not offenders, f"CasADi imported outside {CASADI_LAYERS}: {offenders}"
 
 
 def test_the_checker_sees_an_upward_import(tmp_path):

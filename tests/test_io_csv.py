@@ -101,11 +101,17 @@ def test_malformed_files(tmp_path, text, match):
 
 
 def test_nan_run_reports_column_first_line_and_length(tmp_path):
-    rows = ["0,1,2", "1,1,2", "2,nan,2", "3,NaN,2", "4,nan,inf", "5,1,2"]
+    """A sensor channel's NaN is a gap and reads back as NaN; an infinity, or NaN in the
+    speed, is an error naming the column, the line and the run."""
+    rows = ["0,1,2", "1,1,2", "2,nan,2", "3,NaN,2", "4,inf,2", "5,1,nan"]
     path = _write(tmp_path, HEADER + "\n".join(rows) + "\n")
-    with pytest.raises(DataError, match=r"column 'z_body_m': 3 non-finite .* from line 6 "
-                                         r"\(3 in total\); also in speed_mps"):
+    with pytest.raises(DataError, match=r"column 'z_body_m': 1 non-finite .* from line 8 "
+                                         r"\(1 in total\); also in speed_mps"):
         read_measurement_csv(path)
+    rows[4], rows[5] = "4,nan,2", "5,1,2"
+    table = read_measurement_csv(_write(tmp_path, HEADER + "\n".join(rows) + "\n"))
+    assert np.isnan(table.columns["z_body_m"][2:5]).all()
+    assert np.isfinite(table.columns["speed_mps"]).all()
 
 
 def test_unknown_suffix_lists_valid_ones():

@@ -220,3 +220,56 @@ def test_bench_robustness_runs_the_matrix(capsys):
     nominal = doc["results"]["nominal"]["smo1-implicit"][0]["rms_mm"]
     assert doc["results"]["damping-30%"]["smo1-implicit"][0]["rms_mm"] != nominal
     assert doc["summary"]["nominal"]["best_observer"] == "smo1-implicit"
+
+
+def test_noise_is_estimated_from_the_data():
+    """White noise on a smooth signal with steps (a plate): the third-difference MAD gives
+    sigma back; a gap is ignored."""
+    from modelgen.estimation.noise import estimated_sigmas
+
+    rng = np.random.default_rng(4)
+    t = np.arange(20000) * 1e-3
+    smooth = 0.01 * np.sin(2 * np.pi * 1.3 * t) + 0.002 * np.sin(2 * np.pi * 12 * t)
+    smooth[8000:9000] += 0.01  # a 10 mm plate
+    Y = np.column_stack([smooth + rng.normal(0, s, t.size) for s in (5e-5, 2.5e-4)])
+    Y[100:150, 0] = np.nan
+    np.testing.assert_allclose(estimated_sigmas(Y), [5e-5, 2.5e-4], rtol=0.03)
+
+
+def test_the_gains_cover_the_drive_s_own_noise():
+    meas = scenario("quarter-car", length_m=150.0, noise=5.0).simulate()
+    obs = Observer("quarter_car", "sta", "implicit", params="passenger")
+    design = obs.run(meas).metadata["design"]
+    stated = meas.metadata["noise_sigma"]
+    for coord, sigma in design["noise_sigma"].items():
+        assert sigma == pytest.approx(stated[f"{coord}_m"], rel=0.05)
+    nominal = Observer("quarter_car", "sta", "implicit", params="passenger", noise="design")
+    assert obs.run(meas).metadata["design"]["gains"]["alpha_z_u"] > \
+        nominal.run(meas).metadata["design"]["gains"]["alpha_z_u"]
+
+
+SCENARIO_OF = {"quarter_car": "quarter-car", "half_tractor": "tractor-roll",
+               "full_car": "lcpc-plates"}
+
+
+@pytest.mark.parametrize("vehicle", sorted(SCENARIO_OF))
+def test_every_world_option_on_every_builtin_vehicle(vehicle):
+    """Model error, faults, gaps and a speed ramp together; every observer family runs
+    through them without raising, and the estimate marks the gaps."""
+    from modelgen.world.speed_profiles import ramp
+
+    sc = scenario(SCENARIO_OF[vehicle], length_m=150.0, obstacles=(),
+                  perturb={"suspension_damping": 0.8, "tyre_stiffness": 1.1},
+                  faults=SensorFaults(bias=1.0, drift=0.1, dropout_s=0.03, dropout_every_s=1.0),
+                  speed_profile=ramp(36.0, 72.0, 150.0), noise=2.0)
+    meas = sc.simulate()
+    assert meas.metadata["dropouts"] and meas.metadata["truth_params"]
+    assert meas.speed[0] == pytest.approx(10.0) and meas.speed[-1] > 19.0
+    lost = np.zeros(len(meas), dtype=bool)
+    for _name, first, count in meas.metadata["dropouts"]:
+        lost[first:first + count] = True
+    for method in ("smo1", "sta", "hosm-model"):
+        est = Observer(vehicle, method, "implicit").run(meas)
+        assert np.isfinite(est.u).all()
+        # a sample is marked where a channel the observer uses was lost (rates are unused)
+        assert not est.valid.all() and (~est.valid <= lost).all()

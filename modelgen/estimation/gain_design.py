@@ -33,7 +33,9 @@ step-by-step scheme needs: the first stage must keep sliding while the second co
 the acceleration term on L2 instead, the explicit scheme diverges). The differentiators (hosm,
 hosm-model) get no noise term: their error scales as L^(2/3) sigma^(1/3) and their theory
 needs only the bound of the signal's derivative. sigma is the design noise ``noise_sigma``
-(default the paper suite's 0.05 mm / 0.05 mrad, :mod:`modelgen.world.sensors`).
+(default the paper suite's 0.05 mm / 0.05 mrad, :mod:`modelgen.world.sensors`);
+:meth:`modelgen.estimation.observer.Observer.run` replaces it in the gains by the noise it
+estimates from the drive (:mod:`modelgen.estimation.noise`), tau_eq keeping the design noise.
 
 Equivalent-value filter (smo1, sta): tau_eq minimizes the predicted mean-square road error
 of the equivalent-value low-pass H(f) = 1 / (1 + j 2 pi f tau)^2 over all frequencies up to

@@ -33,6 +33,7 @@ from modelgen.estimation.gaps import (
     prediction,
     run_bridged,
 )
+from modelgen.estimation.noise import estimated_sigmas
 from modelgen.estimation.preprocess import checked_plan, measured_coordinates
 from modelgen.metrics.iso8608 import ROAD_CLASSES
 from modelgen.model.parameters import ParameterSet
@@ -104,6 +105,10 @@ class Observer:
     bridge : {"interpolate", "predict"}
         How :meth:`run` bridges a gap: interpolated between the samples either side (offline),
         or the observer's own prediction (causal; :meth:`stream` always predicts).
+    noise : {"measured", "design"}
+        The noise the automatic switching gains cover when they are designed per drive: the
+        noise of the drive's y, estimated from the data (:mod:`modelgen.estimation.noise`), or
+        the design noise (the paper suite's sigmas).
 
     Raises
     ------
@@ -117,7 +122,7 @@ class Observer:
                  precision: Precision = "f64", baked: bool = False, dt: float | None = None,
                  speed: float | None = None, road_class: str = "C",
                  margin: float = DEFAULT_MARGIN, max_gap_s: float = DEFAULT_MAX_GAP_S,
-                 bridge: str = "interpolate") -> None:
+                 bridge: str = "interpolate", noise: str = "measured") -> None:
         self.method, self.scheme = check_method(method), check_scheme(scheme)
         self.precision = check_precision(precision)
         if not isinstance(baked, bool):
@@ -137,6 +142,9 @@ class Observer:
         if bridge not in BRIDGES:
             raise SpecError(f"bridge must be one of {', '.join(BRIDGES)}, got {bridge!r}")
         self.bridge = bridge
+        if noise not in ("measured", "design"):
+            raise SpecError(f"noise must be 'measured' or 'design', got {noise!r}")
+        self.noise = noise
         if params is not None and not isinstance(params, str | Path | ParameterSet):
             raise SpecError(f"params must be a parameter set name, a TOML path or a "
                             f"ParameterSet, got {params!r}")
@@ -184,15 +192,24 @@ class Observer:
             return self.params
         return self.params.replace(**{role: speed})
 
-    def design(self, dt: float, speed: float) -> dict[str, Any]:
+    def design(self, dt: float, speed: float, noise_sigma: Array | None = None
+               ) -> dict[str, Any]:
         """The gains (layout names -> SI values) and how they were obtained, for a sample time
         ``dt`` (s) and a speed (m/s); does not change which design :meth:`run` uses.
+
+        ``noise_sigma`` (n_q,) is the measurement noise per coordinate (m or rad) the automatic
+        switching gains must cover (default: the design noise of
+        :mod:`modelgen.estimation.gain_design`); :meth:`run` passes the noise it estimates
+        from the drive (:mod:`modelgen.estimation.noise`). The equivalent-value filter's tau_eq
+        stays designed for the stated sensor noise: it is a trade-off on the nominal sensor,
+        while the gains are a bound the actual noise must not exceed.
 
         Returns
         -------
         dict
-            ``gains`` (dict), ``dt``, ``speed_mps``, ``road_class``, ``margin`` and ``source``
-            (``auto``, ``paper``, ``manual`` or ``auto+manual``).
+            ``gains`` (dict), ``dt``, ``speed_mps``, ``road_class``, ``margin``, ``source``
+            (``auto``, ``paper``, ``manual`` or ``auto+manual``) and ``noise_sigma`` (per
+            coordinate, with ``noise_source``: ``measured`` or ``design``).
         """
         for name, value in (("dt", dt), ("speed", speed)):
             if not (math.isfinite(value) and value > 0):
@@ -207,13 +224,19 @@ class Observer:
         else:
             values = self.drive_parameters(speed).values
             bounds = design_bounds(self.model, values, dt, speed, self.road_class)
+            if noise_sigma is not None:
+                bounds = {**bounds, "noise": np.asarray(noise_sigma, dtype=np.float64)}
             gains = auto_gains(self.method, coords, bounds, dt, self.margin)
             source = "auto+manual" if manual else "auto"
         gains.update({k: float(v) for k, v in manual.items()})
         check_gains(gains, self._gain_names)
-        return {"gains": {n: float(gains[n]) for n in self._gain_names}, "dt": float(dt),
-                "speed_mps": float(speed), "road_class": self.road_class,
-                "margin": self.margin, "source": source}
+        out = {"gains": {n: float(gains[n]) for n in self._gain_names}, "dt": float(dt),
+               "speed_mps": float(speed), "road_class": self.road_class,
+               "margin": self.margin, "source": source}
+        if noise_sigma is not None:
+            out["noise_sigma"] = {c: float(v) for c, v in zip(coords, noise_sigma, strict=True)}
+            out["noise_source"] = "measured"
+        return out
 
     def parameter_vector(self, gains: Mapping[str, float], speed: float) -> Array:
         """The flat p (n_p,) of the generated function: vehicle parameters (at ``speed``, m/s),
@@ -224,10 +247,13 @@ class Observer:
         vehicle = self.model.parameter_vector(self.drive_parameters(speed))
         return np.concatenate([vehicle, observer])
 
-    def _design_for(self, measurement: Measurement) -> dict[str, Any]:
+    def _design_for(self, measurement: Measurement, Y: Array | None = None) -> dict[str, Any]:
+        """The design a run of ``measurement`` uses: the one made at construction, else one
+        for the drive's dt and mean speed, with the noise estimated from its y when given."""
         if self._design is not None:
             return self._design
-        return self.design(measurement.dt, float(np.mean(measurement.speed)))
+        sigma = None if Y is None or self.noise != "measured" else estimated_sigmas(Y)
+        return self.design(measurement.dt, float(np.mean(measurement.speed)), sigma)
 
     def _sample_time(self, measurement: Measurement, design: Mapping[str, Any]) -> float:
         """The dt a run uses: the design's, which the drive's sampling must match (within
@@ -298,7 +324,7 @@ class Observer:
             :data:`PROGRESS_CHUNK` samples (the result is bit-identical to one call).
         """
         Y, sensors = self._measured(measurement)
-        design = self._design_for(measurement)
+        design = self._design_for(measurement, Y)
         p = self.parameter_vector(design["gains"], design["speed_mps"])
         dt = self._sample_time(measurement, design)
         if np.isnan(Y).any():
@@ -353,7 +379,7 @@ class Observer:
             if np.isnan(Y).any():
                 raise DataError(f"{m.metadata.get('source', 'a drive')} has gaps (NaN) in y: "
                                 "run_many runs whole drives in lanes; run it with run()")
-            design = self._design_for(m)
+            design = self._design_for(m, Y)
             p = self.parameter_vector(design["gains"], design["speed_mps"])
             dt = self._sample_time(m, design)
             prepared.append((check_measurements(self.layout, Y), sensors, design, p, dt))
@@ -408,9 +434,9 @@ class Observer:
         x0 = None
         design = self._design
         for piece in pieces:
-            if design is None:
-                design = self.design(piece.dt, float(np.mean(piece.speed)))
             Y, sensors = self._measured(piece)
+            if design is None:
+                design = self._design_for(piece, Y)
             p = self.parameter_vector(design["gains"], design["speed_mps"])
             dt = self._sample_time(piece, design)
             gaps = self._gap_plan(Y, dt, "predict") if np.isnan(Y).any() else None
@@ -429,7 +455,7 @@ class Observer:
         from modelgen.observers.oracle import run_oracle
 
         Y, sensors = self._measured(measurement)
-        design = self._design_for(measurement)
+        design = self._design_for(measurement, Y)
         p = self.parameter_vector(design["gains"], design["speed_mps"])
         if self.baked:
             p = np.concatenate([self.model.parameter_vector(self.params), p])

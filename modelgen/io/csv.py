@@ -15,8 +15,9 @@ The schema (documented in ``docs/formats.md``)::
   suffix from :data:`UNIT_SUFFIXES` (SI units only: convert before writing).
 * A file modelgen writes holds at least one of ``speed_mps`` and ``distance_m``; a recording
   without them reads (a constant speed is then stated when it is loaded as a measurement).
-* Every cell is a finite number; time increases strictly. Numbers are written with ``%.17g``, so a
-  write/read round trip is bit-exact.
+* Every cell is a finite number, except that a sensor channel may hold ``nan`` (a gap: samples
+  the logger lost, which the estimators bridge); time increases strictly. Numbers are written
+  with ``%.17g``, so a write/read round trip is bit-exact.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Benchmark suites behind ``modelgen bench``, one module each (accuracy, robustness, speed,
-ecu, batch)."""
+"""Benchmark suites behind ``modelgen bench``, one module each (accuracy, robustness,
+identification, speed, ecu, batch)."""
 
-SUITES = ("accuracy", "robustness", "speed", "ecu", "batch")
+SUITES = ("accuracy", "robustness", "identification", "speed", "ecu", "batch")

@@ -41,11 +41,15 @@ class Cell:
         ``speed_profile``); ``faults`` and ``speed_profile`` may be callables of the scenario.
     what : str
         The change in words.
+    identified : bool
+        The estimators are told the parameters identified (:mod:`modelgen.identification`) on
+        another drive of the same vehicle (seed + 100) instead of the data sheet.
     """
 
     name: str
     changes: dict[str, Any] = field(default_factory=dict)
     what: str = ""
+    identified: bool = False
 
 
 def cells() -> list[Cell]:
@@ -63,6 +67,9 @@ def cells() -> list[Cell]:
     out += [
         Cell("combined", {"perturb": dict(COMBINED)},
              "mass +20 %, stiffness -20 %, damping -30 %, tyre stiffness +10 %"),
+        Cell("combined+id", {"perturb": dict(COMBINED)},
+             "the combined mismatch, estimators told the parameters identified on another "
+             "drive of the vehicle", identified=True),
         Cell("noise-x5", {"noise": 5.0}, "5 x every channel's noise sigma"),
         Cell("quant-0.5mm", {"faults": SensorFaults(quantization={"*_m": 0.0005})},
              "displacement channels quantized to 0.5 mm"),
@@ -83,6 +90,20 @@ def cell_scenario(base: Any, cell: Cell) -> Any:
     """The scenario of a cell (callables among the changes get the base scenario)."""
     changes = {k: (v(base) if callable(v) else v) for k, v in cell.changes.items()}
     return replace(base, **changes)
+
+
+def told_identified(meas: Any, learn: Any) -> Any:
+    """``meas`` with the estimators told the parameters identified on the drive ``learn``
+    (unknown road; the body mass is the data sheet's, the scale reference)."""
+    from modelgen.estimation.inputs import parameters_of, vehicle_of
+    from modelgen.identification.identify import identify_drives
+
+    model = vehicle_of(meas)
+    res = identify_drives([learn], model, parameters_of(meas, model), bootstrap=0)
+    meta = {**meas.metadata, "params": "identified", "params_file": "",
+            "estimator_param_values": dict(res.params.values),
+            "identified": {"free": list(res.free), "validation": res.validation}}
+    return replace(meas, metadata=meta)
 
 
 def run_named(name: str, measurement: Any, gains: str = "auto") -> Any:
@@ -150,6 +171,9 @@ def run_matrix(base: Any, seeds: Sequence[int], chosen: Sequence[Cell],
         for cell in progress(chosen, f"cells, seed {seed}"):
             try:
                 meas = cell_scenario(replace(base, seed=seed), cell).simulate()
+                if cell.identified:
+                    meas = told_identified(meas, cell_scenario(replace(base, seed=seed + 100),
+                                                               cell).simulate())
             except SpecError as exc:
                 if cell.name == "nominal":
                     raise

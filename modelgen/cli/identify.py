@@ -1,0 +1,111 @@
+"""``modelgen identify MEAS... --params START --out IDENTIFIED.toml``: the vehicle's parameters
+from its own drives (docs/identification.md)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+from pathlib import Path
+
+from modelgen.errors import SpecError
+
+log = logging.getLogger("modelgen")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``identify``."""
+    p = subparsers.add_parser(
+        "identify", help="identify the vehicle's parameters from its drives",
+        description="Fit the vehicle's parameters to one or more measurement files of it by "
+        "the equation-error method (IPOPT): on an unknown road from the rows of the equations "
+        "no road drives (suspension stiffness and damping, anti-roll stiffness, body inertias, "
+        "with the body mass as the reference), on a known road (--road) from every row "
+        "(masses and tyres too). Writes a parameter TOML with 95 %% intervals (SI units) and a "
+        "validation score. docs/identification.md.")
+    p.add_argument("measurements", nargs="+", type=Path, help="measurement files (.csv, .mf4)")
+    p.add_argument("--vehicle", help="vehicle (default: the one the files name)")
+    p.add_argument("--params", required=True, help="start parameter set (name or TOML)")
+    p.add_argument("--free", metavar="NAMES", help="comma-separated parameters to identify "
+                   "(default: the physical ones the sensors can identify)")
+    p.add_argument("--road", type=Path, help="the known road: a profile file (distance m, "
+                   "elevation m[, right track m]) under every drive, distance from its start")
+    p.add_argument("--band", default="0.5,20", metavar="LOW,HIGH",
+                   help="frequency band of the fit in Hz (default 0.5,20)")
+    p.add_argument("--bootstrap", type=int, default=200,
+                   help="bootstrap replicates for the 95 %% intervals (default 200)")
+    p.add_argument("--out", type=Path, required=True, help="the identified parameter TOML")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --out")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--ipopt", action="store_true",
+                   help="show IPOPT's iterations (objective, step) on stdout")
+    p.set_defaults(func=run)
+
+
+def _band(text: str) -> tuple[float, float]:
+    try:
+        low, high = (float(v) for v in text.split(","))
+    except ValueError:
+        raise SpecError(f"--band: expected LOW,HIGH in Hz (e.g. 0.5,20), got {text!r}") \
+            from None
+    return low, high
+
+
+def run(args: argparse.Namespace) -> int:
+    """Identify and write; returns the exit code."""
+    import numpy as np
+
+    from modelgen.estimation.inputs import recorded_vehicle
+    from modelgen.identification.identify import identify_drives
+    from modelgen.identification.parameter_file import write_parameter_toml
+    from modelgen.io.atomic import check_writable
+    from modelgen.world.measurement_files import load_measurement
+
+    check_writable(args.out, args.force)
+    drives = [load_measurement(p) for p in args.measurements]
+    model = recorded_vehicle(drives[0].metadata, str(args.measurements[0]), args.vehicle)
+    for path, m in zip(args.measurements, drives, strict=True):
+        if m.vehicle != model.name:
+            raise SpecError(f"{path}: a drive of {m.vehicle!r}, the others are of {model.name!r}")
+    start = model.load_parameters(args.params)
+    free = None if args.free is None else [n.strip() for n in args.free.split(",") if n.strip()]
+    roads = None
+    if args.road is not None:
+        roads = [_known_road(args.road, m, model, start) for m in drives]
+    result = identify_drives(drives, model, start, free, roads, _band(args.band),
+                             bootstrap=args.bootstrap, verbose=args.ipopt, progress=log.info)
+    write_parameter_toml(args.out, result, model, args.force)
+    if args.json:
+        print(json.dumps({
+            "vehicle": model.name, "method": result.method, "validation": result.validation,
+            "identified": {n: {"value": result.params.values[n], "ci95": list(result.ci95[n])}
+                           for n in result.free},
+            "not_identifiable": result.not_identifiable, "out": str(args.out),
+            "solver": result.solver}, indent=2))
+        return 0
+    print(f"# identified {len(result.free)} parameters of {model.name} ({result.method}); "
+          f"validation on held-back data: {100 * result.validation:.3f} % of the force "
+          "explained")
+    for n in result.free:
+        lo, hi = result.ci95[n]
+        value = result.params.values[n]
+        print(f"{n:<10}{value:>14.6g}  95 % [{lo:.6g}, {hi:.6g}]  "
+              f"({100 * (value / start.values[n] - 1):+.1f} % from the start)")
+    for n, why in result.not_identifiable.items():
+        print(f"{n:<10}{'not identifiable':>14}  {why}; kept at {start.values[n]:g}")
+    print(f"wrote {args.out}")
+    return 0 if np.isfinite(result.validation) else 1
+
+
+def _known_road(path: Path, meas: object, model: object, start: object) -> object:
+    """The road under each tyre of a drive over a profile file (both tracks alike unless the
+    file has a right track)."""
+    from modelgen.runtime.core import compiled_geometry
+    from modelgen.world.obstacles import SampledProfile
+    from modelgen.world.roads import Road
+    from modelgen.world.wheels import vehicle_wheels, wheel_inputs
+
+    road = Road(SampledProfile.from_file(path, outside="hold"))
+    wheels = vehicle_wheels(compiled_geometry(model, start))  # type: ignore[arg-type]
+    d = meas.distance  # type: ignore[attr-defined]
+    return wheel_inputs(road, wheels, d - d[0], meas.speed, domain="distance").u  # type: ignore[attr-defined]

@@ -1,0 +1,115 @@
+"""Parameter identification (issue 15) against the simulated truth.
+
+The truth's parameters are perturbed (Scenario.perturb) and recorded in the measurement; the
+fit starts from the nominal set and must land on the truth, with the truth inside the reported
+95 % intervals, and must say what it cannot identify rather than return arbitrary values.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from modelgen.errors import SpecError
+from modelgen.identification.identify import identify_drives
+from modelgen.identification.parameter_file import parameter_toml
+from modelgen.model.vehicle import load_model
+from modelgen.world.scenarios import scenario
+
+TRUTH = {"k_s": 0.8, "c_s": 1.25, "k_t": 1.1, "m_u": 0.9}
+
+
+@pytest.fixture(scope="module")
+def drive():
+    sc = scenario("quarter-car", sensors="instrumented", length_m=700.0, perturb=TRUTH)
+    return sc.simulate()
+
+
+def test_unknown_road_identifies_the_suspension_and_says_what_it_cannot(drive):
+    model = load_model("quarter_car")
+    start = model.load_parameters("passenger")
+    truth = drive.metadata["param_values"]
+    res = identify_drives([drive], model, start, bootstrap=40)
+    assert set(res.free) == {"k_s", "c_s"}
+    for name in res.free:
+        assert res.params.values[name] == pytest.approx(truth[name], rel=0.01), name
+        lo, hi = res.ci95[name]
+        assert lo <= truth[name] <= hi, (name, lo, truth[name], hi)
+    # the wheel row holds the unknown road: its parameters are reported, kept at the start
+    assert {"m_u", "k_t", "c_t"} <= set(res.not_identifiable)
+    for name in ("m_u", "k_t", "c_t"):
+        assert res.params.values[name] == start.values[name]
+    assert res.validation > 0.99
+
+
+def test_a_known_road_identifies_the_wheel_too(drive):
+    model = load_model("quarter_car")
+    start = model.load_parameters("passenger")
+    truth = drive.metadata["param_values"]
+    res = identify_drives([drive], model, start, roads=[drive.truth.u], bootstrap=40)
+    for name in ("k_s", "c_s", "m_u", "k_t"):
+        assert res.params.values[name] == pytest.approx(truth[name], rel=0.02), name
+
+
+def test_every_parameter_free_is_refused_as_scale_free(drive):
+    model = load_model("quarter_car")
+    start = model.load_parameters("passenger")
+    with pytest.raises(SpecError, match="homogeneous"):
+        identify_drives([drive], model, start, free=["m_s", "k_s", "c_s"], bootstrap=0)
+    with pytest.raises(SpecError, match="unknown parameter"):
+        identify_drives([drive], model, start, free=["k_spring"], bootstrap=0)
+
+
+def test_the_identified_file_is_a_parameter_set(drive, tmp_path):
+    model = load_model("quarter_car")
+    start = model.load_parameters("passenger")
+    res = identify_drives([drive], model, start, bootstrap=20)
+    path = tmp_path / "identified.toml"
+    path.write_text(parameter_toml(res, model), encoding="utf-8")
+    loaded = model.load_parameters(path)
+    assert loaded.values == pytest.approx(res.params.values, rel=1e-15)
+    assert "identified from" in loaded.sources["k_s"]
+
+
+def test_cli_identify_then_estimate_with_it(drive, tmp_path, capsys):
+    from modelgen.cli import main
+    from modelgen.world.measurement_files import save_measurement
+
+    meas_path = tmp_path / "drive.csv"
+    save_measurement(meas_path, drive)
+    out = tmp_path / "id.toml"
+    assert main(["identify", str(meas_path), "--params", "passenger", "--out", str(out),
+                 "--bootstrap", "20", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    truth = drive.metadata["param_values"]
+    assert doc["identified"]["k_s"]["value"] == pytest.approx(truth["k_s"], rel=0.01)
+    assert "k_t" in doc["not_identifiable"]
+    assert main(["estimate", str(meas_path), "--params", str(out), "--out",
+                 str(tmp_path / "e.csv")]) == 0
+    # an existing output is kept
+    assert main(["identify", str(meas_path), "--params", "passenger", "--out", str(out)]) == 1
+
+
+def test_identification_removes_the_cost_of_the_wrong_vehicle():
+    """Identify on one drive of the perturbed vehicle, estimate on another (seed 2)."""
+    from modelgen.analysis.bench.accuracy import run_estimator
+    from modelgen.analysis.evaluation import accuracy
+
+    model = load_model("quarter_car")
+    start = model.load_parameters("passenger")
+    factors = {"suspension_damping": 0.7, "suspension_stiffness": 0.8}
+    learn = scenario("quarter-car", sensors="instrumented", length_m=700.0,
+                     perturb=factors).simulate()
+    res = identify_drives([learn], model, start, bootstrap=0)
+    test = dataclasses.replace(scenario("quarter-car", seed=2, length_m=700.0),
+                               perturb=factors).simulate()
+    told = {**test.metadata, "params_file": "", "params": "",
+            "estimator_param_values": dict(res.params.values)}
+    nominal = accuracy(run_estimator("smo1-implicit", test), test).rms_mm
+    after = accuracy(run_estimator("smo1-implicit", dataclasses.replace(test, metadata=told)),
+                     test).rms_mm
+    assert after < nominal
+    assert np.isfinite(after)
