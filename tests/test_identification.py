@@ -113,3 +113,57 @@ def test_identification_removes_the_cost_of_the_wrong_vehicle():
                      test).rms_mm
     assert after < nominal
     assert np.isfinite(after)
+
+
+@pytest.fixture(scope="module")
+def body_accelerometer_drive(tmp_path_factory):
+    """quartercar's setting in kind: a body accelerometer alone, 10 m/s, 100 Hz, ISO road."""
+    path = tmp_path_factory.mktemp("sensors") / "body.toml"
+    path.write_text('[[channel]]\nkind = "acceleration"\nat = "wheel"\n', encoding="utf-8")
+    factors = {"k_s": 1.15, "c_s": 0.85, "m_u": 0.8, "k_t": 1.2}
+    return scenario("quarter-car", sensors=path, speed_kmh=36.0, rate_hz=100.0,
+                    length_m=2000.0, perturb=factors).simulate()
+
+
+def test_the_spectrum_of_a_body_accelerometer_identifies_the_quarter_car(
+        body_accelerometer_drive):
+    """The mass ratio and the body frequency (what quartercar's EM misses by +312 % and
+    +84 % in its own paper's setting) within a few per cent."""
+    from modelgen.identification.spectral import identify_spectrum
+
+    meas = body_accelerometer_drive
+    model = load_model("quarter_car")
+    start = model.load_parameters("passenger")
+    truth = meas.metadata["param_values"]
+    fit = identify_spectrum(meas, model, start)
+    got = fit.params.values
+    assert got["m_s"] / got["m_u"] == pytest.approx(truth["m_s"] / truth["m_u"], rel=0.08)
+    assert np.sqrt(got["k_s"] / got["m_s"]) == pytest.approx(
+        np.sqrt(truth["k_s"] / truth["m_s"]), rel=0.03)
+    assert got["c_s"] == pytest.approx(truth["c_s"], rel=0.03)
+    assert got["c_t"] == start.values["c_t"]  # not freed: it barely shapes the spectrum
+    assert fit.rms_log_error < 0.15
+
+
+def test_the_spectral_fit_refuses_several_road_inputs():
+    from modelgen.identification.spectral import identify_spectrum
+
+    model = load_model("half_tractor")
+    with pytest.raises(SpecError, match="one road input"):
+        identify_spectrum(None, model, model.load_parameters())
+
+
+def test_cli_identify_spectral(body_accelerometer_drive, tmp_path, capsys):
+    from modelgen.cli import main
+    from modelgen.world.measurement_files import save_measurement
+
+    path = tmp_path / "acc.csv"
+    save_measurement(path, body_accelerometer_drive)
+    out = tmp_path / "qc.toml"
+    assert main(["identify", str(path), "--params", "passenger", "--method", "spectral",
+                 "--out", str(out), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    truth = body_accelerometer_drive.metadata["param_values"]
+    assert doc["identified"]["c_s"]["value"] == pytest.approx(truth["c_s"], rel=0.03)
+    assert load_model("quarter_car").load_parameters(out).values["c_s"] == pytest.approx(
+        doc["identified"]["c_s"]["value"])

@@ -30,8 +30,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "(default: the physical ones the sensors can identify)")
     p.add_argument("--road", type=Path, help="the known road: a profile file (distance m, "
                    "elevation m[, right track m]) under every drive, distance from its start")
-    p.add_argument("--band", default="0.5,20", metavar="LOW,HIGH",
-                   help="frequency band of the fit in Hz (default 0.5,20)")
+    p.add_argument("--method", choices=("equation-error", "spectral"),
+                   default="equation-error",
+                   help="equation-error (default: needs the coordinates, e.g. deflection "
+                   "sensors or displacements), or spectral: one acceleration channel's spectrum "
+                   "on an unknown ISO 8608 road (a quarter car with a body accelerometer)")
+    p.add_argument("--band", metavar="LOW,HIGH",
+                   help="frequency band of the fit in Hz (default 0.5,20; spectral 0.5,30)")
     p.add_argument("--bootstrap", type=int, default=200,
                    help="bootstrap replicates for the 95 %% intervals (default 200)")
     p.add_argument("--out", type=Path, required=True, help="the identified parameter TOML")
@@ -69,10 +74,12 @@ def run(args: argparse.Namespace) -> int:
             raise SpecError(f"{path}: a drive of {m.vehicle!r}, the others are of {model.name!r}")
     start = model.load_parameters(args.params)
     free = None if args.free is None else [n.strip() for n in args.free.split(",") if n.strip()]
+    if args.method == "spectral":
+        return _spectral(args, drives, model, start, free)
     roads = None
     if args.road is not None:
         roads = [_known_road(args.road, m, model, start) for m in drives]
-    result = identify_drives(drives, model, start, free, roads, _band(args.band),
+    result = identify_drives(drives, model, start, free, roads, _band(args.band or "0.5,20"),
                              bootstrap=args.bootstrap, verbose=args.ipopt, progress=log.info)
     write_parameter_toml(args.out, result, model, args.force)
     if args.json:
@@ -95,6 +102,33 @@ def run(args: argparse.Namespace) -> int:
         print(f"{n:<10}{'not identifiable':>14}  {why}; kept at {start.values[n]:g}")
     print(f"wrote {args.out}")
     return 0 if np.isfinite(result.validation) else 1
+
+
+def _spectral(args: argparse.Namespace, drives: list, model: object, start: object,
+              free: list[str] | None) -> int:
+    """The spectral fit of the first drive (no intervals: a point estimate)."""
+    from modelgen.identification.parameter_file import write_parameter_toml
+    from modelgen.identification.spectral import DEFAULT_BAND_HZ, identify_spectrum
+
+    if len(drives) != 1 or args.road is not None:
+        raise SpecError("--method spectral takes one drive on an unknown road")
+    band = _band(args.band) if args.band else DEFAULT_BAND_HZ
+    fit = identify_spectrum(drives[0], model, start, free, band=band)  # type: ignore[arg-type]
+    result = fit.as_identified(str(args.measurements[0]))
+    write_parameter_toml(args.out, result, model, args.force)  # type: ignore[arg-type]
+    if args.json:
+        print(json.dumps({"vehicle": model.name, "method": result.method,  # type: ignore
+                          "identified": {n: {"value": result.params.values[n]}
+                                         for n in result.free},
+                          "rms_log_error": fit.rms_log_error, "out": str(args.out)}, indent=2))
+        return 0
+    print(f"# identified {len(result.free)} parameters from the spectrum of {fit.channel} "
+          f"(rms log error {fit.rms_log_error:.3f})")
+    for n in result.free:
+        print(f"{n:<10}{result.params.values[n]:>14.6g}  "
+              f"({100 * (result.params.values[n] / start.values[n] - 1):+.1f} % from the start)")  # type: ignore
+    print(f"wrote {args.out}")
+    return 0
 
 
 def _known_road(path: Path, meas: object, model: object, start: object) -> object:
