@@ -283,14 +283,21 @@ def _validation(problem: FitProblem, blocks: list[Array], n_q: int) -> float:
 
 def identify_drives(measurements: Sequence[Any], model: VehicleModel, start: ParameterSet,
                     free: Sequence[str] | None = None, roads: Sequence[Array] | None = None,
-                    band: tuple[float, float] = DEFAULT_BAND_HZ, **options: Any) -> Identified:
+                    band: tuple[float, float] = DEFAULT_BAND_HZ,
+                    wheel_band: tuple[float, float] | None = None, **options: Any
+                    ) -> Identified:
     """:func:`identify` on measurements, in stages, with the intervals widened by the band
     sensitivity.
 
     With a known road the fit runs in two stages: first the road-free rows (what they
     identify, they identify best: the wheel rows' tyre forces are differences of large
     signals), then the wheel rows with the road for what only they hold (unsprung masses,
-    tyres), the first stage's values fixed.
+    tyres), the first stage's values fixed, over ``wheel_band`` (default: from 2 Hz to the
+    band's upper edge). The tyre force k_t (u - z_w) multiplies every error of the
+    reconstructed wheel height by the tyre's stiffness, and the integrated accelerometer noise
+    in it grows as 1/f^2; the wheel hop that sets the wheel's parameters lives near 10-15 Hz.
+    Measured on the known-road benchmark: a 0.5 Hz edge leaves the unsprung masses and tyre
+    stiffness up to 3.2 % off, a 2 Hz edge 0.43 %.
 
     The bootstrap sees the random error only. What the linear equations leave out (the
     nonlinear kinematics, errors in the regressors from sensor noise) depends on the band, so
@@ -318,10 +325,12 @@ def identify_drives(measurements: Sequence[Any], model: VehicleModel, start: Par
     if not rest:
         return first
     wheel_rows = tuple(model.wheel_rows)
+    wb = (2.0, band[1]) if wheel_band is None else wheel_band
+    bands = (wb, (wb[0], wb[1] / 2.0))
     with_road = {b: [drive_motion(m, first.params, b, r)
-                     for m, r in zip(measurements, roads, strict=True)] for b in motions}
-    second = identify(with_road[band], model, first.params, rest, rows=wheel_rows, **options)
-    _widen(second, model, first.params, with_road[(band[0], band[1] / 2.0)], wheel_rows)
+                     for m, r in zip(measurements, roads, strict=True)] for b in bands}
+    second = identify(with_road[wb], model, first.params, rest, rows=wheel_rows, **options)
+    _widen(second, model, first.params, with_road[bands[1]], wheel_rows)
     return Identified(second.params, first.free + second.free, {**first.ci95, **second.ci95},
                       min(first.validation, second.validation),
                       {n: w for n, w in second.not_identifiable.items()},
