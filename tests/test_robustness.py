@@ -238,7 +238,7 @@ def test_noise_is_estimated_from_the_data():
 
 def test_the_gains_cover_the_drive_s_own_noise():
     meas = scenario("quarter-car", length_m=150.0, noise=5.0).simulate()
-    obs = Observer("quarter_car", "sta", "implicit", params="passenger")
+    obs = Observer("quarter_car", "sta", "implicit", params="passenger", noise="measured")
     design = obs.run(meas).metadata["design"]
     stated = meas.metadata["noise_sigma"]
     for coord, sigma in design["noise_sigma"].items():

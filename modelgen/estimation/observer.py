@@ -105,10 +105,13 @@ class Observer:
     bridge : {"interpolate", "predict"}
         How :meth:`run` bridges a gap: interpolated between the samples either side (offline),
         or the observer's own prediction (causal; :meth:`stream` always predicts).
-    noise : {"measured", "design"}
+    noise : {"design", "measured"}
         The noise the automatic switching gains cover when they are designed per drive: the
-        noise of the drive's y, estimated from the data (:mod:`modelgen.estimation.noise`), or
-        the design noise (the paper suite's sigmas).
+        design noise (the paper suite's sigmas; the default), or the noise of the drive's y,
+        estimated from the data (:mod:`modelgen.estimation.noise`; on noisy drives the better
+        gains). ``measured`` makes a run's design depend on the whole drive, so :meth:`stream`
+        (which designs from its first piece) and piecewise batch runs then differ from
+        :meth:`run`; ``design`` keeps them bit-identical.
 
     Raises
     ------
@@ -122,7 +125,7 @@ class Observer:
                  precision: Precision = "f64", baked: bool = False, dt: float | None = None,
                  speed: float | None = None, road_class: str = "C",
                  margin: float = DEFAULT_MARGIN, max_gap_s: float = DEFAULT_MAX_GAP_S,
-                 bridge: str = "interpolate", noise: str = "measured") -> None:
+                 bridge: str = "interpolate", noise: str = "design") -> None:
         self.method, self.scheme = check_method(method), check_scheme(scheme)
         self.precision = check_precision(precision)
         if not isinstance(baked, bool):

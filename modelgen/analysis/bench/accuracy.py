@@ -35,14 +35,16 @@ def simulate(name: str, seed: int = 1, sensors: str = "paper") -> Any:
     return scenario(name, seed=seed, sensors=sensors).simulate()
 
 
-def _observer(measurement: Any, method: str, scheme: str, gains: str) -> Any:
+def _observer(measurement: Any, method: str, scheme: str, gains: str,
+              noise: str = "design") -> Any:
     from modelgen.estimation.inputs import parameters_of, vehicle_of
     from modelgen.estimation.observer import Observer
 
     model = vehicle_of(measurement)
     params = parameters_of(measurement, model)
     road_class = measurement.metadata.get("road_class", "C")
-    return Observer(model, method, scheme, gains=gains, params=params, road_class=road_class)
+    return Observer(model, method, scheme, gains=gains, params=params, road_class=road_class,
+                    noise=noise)
 
 
 def available_estimators(measurement: Any) -> list[str]:
@@ -65,8 +67,10 @@ def available_estimators(measurement: Any) -> list[str]:
     return observers + available(measurement)
 
 
-def run_estimator(name: str, measurement: Any, gains: str = "auto") -> Any:
-    """One estimator's estimate (``Estimate`` or ``BaselineEstimate``) on a measurement.
+def run_estimator(name: str, measurement: Any, gains: str = "auto", noise: str = "design"
+                  ) -> Any:
+    """One estimator's estimate (``Estimate`` or ``BaselineEstimate``) on a measurement
+    (``noise``: the observers' design noise, :class:`~modelgen.estimation.observer.Observer`).
 
     Raises
     ------
@@ -83,7 +87,7 @@ def run_estimator(name: str, measurement: Any, gains: str = "auto") -> Any:
     if name not in OBSERVER_NAMES:
         raise SpecError(f"unknown estimator {name!r}; valid: {', '.join(ESTIMATORS)}")
     method, scheme = name.rsplit("-", 1)
-    return _observer(measurement, method, scheme, gains).run(measurement)
+    return _observer(measurement, method, scheme, gains, noise).run(measurement)
 
 
 def score_estimate(estimate: Any, measurement: Any) -> Any:

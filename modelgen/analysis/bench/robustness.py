@@ -115,7 +115,8 @@ def run_named(name: str, measurement: Any, gains: str = "auto") -> Any:
     if name.endswith(ALLOWANCE_SUFFIX):
         return run_baseline(name[:-len(ALLOWANCE_SUFFIX)], measurement,
                             model_noise=MODEL_ALLOWANCE)
-    return run_estimator(name, measurement, gains)
+    # the observers' switching gains cover the drive's own noise (the 5x-noise cells)
+    return run_estimator(name, measurement, gains, noise="measured")
 
 
 def score(name: str, measurement: Any, gains: str = "auto") -> dict[str, Any]:
