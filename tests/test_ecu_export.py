@@ -117,8 +117,9 @@ def test_package_follows_the_python_mirror(packages, vehicle, scenario_name, len
 
 
 def test_fault_handling(packages):
-    """A NaN channel is rejected (outputs repeat, state held), a speed outside the range is
-    clamped, an inf in the speed is rejected, and afterwards the run goes on."""
+    """A NaN channel is bridged on the model (BRIDGED, then SETTLING for the recovery), an
+    inf in the speed is rejected (outputs repeat, state held), a speed outside the range is
+    clamped, and afterwards the run goes on."""
     out, manifest = packages("full_car", "sta")
     toolchain.make(out, "build/host/replay")
     n_y, n_u = len(manifest["channels"]), 4
@@ -130,11 +131,108 @@ def test_fault_handling(packages):
     rows[200, n_y] = np.inf
     rows[300:, n_y] = 50.0  # 180 km/h: above the range
     road, loads, status = toolchain.replay(out / "build" / "host" / "replay", rows, n_u)
-    assert status[100] == 2 and status[200] == 2
-    np.testing.assert_array_equal(road[100], road[99])
+    bridged, settling, rejected = 16, 32, 2
+    assert status[100] == bridged and status[200] == rejected
+    assert np.all(status[101:200] == settling) and not np.any(status[:100])
     np.testing.assert_array_equal(loads[200], loads[199])
     assert np.all(status[300:] & 1) and not np.any(status[:100] & 1)
     assert np.all(np.isfinite(road)) and np.all(loads >= 0)
+
+
+@pytest.mark.parametrize("sensors", ["paper", "instrumented"])
+def test_gaps_follow_the_python_mirror(packages, sensors):
+    """Dropouts (NaN runs of 50 ms, and of 200 ms: a restart) in the package replayed on the
+    host against the mirror's bridging: the road within 0.01 mm (band) and the same samples
+    flagged not valid; 50 ms dropouts every 5 s cost the paper suite under 15 % RMS."""
+    from modelgen.analysis.evaluation import accuracy
+    from modelgen.ecu.bridging import GapCounts
+    from modelgen.ecu.mirror import EcuConfig, causal_estimate
+    from modelgen.estimation.observer import Observer
+    from modelgen.world.faults import SensorFaults
+    from modelgen.world.scenarios import scenario
+
+    out, manifest = packages("full_car", "sta", sensors)
+    toolchain.make(out, "build/host/replay")
+    observer = Observer("full_car", "sta", "implicit", precision="f32")
+    config = EcuConfig(tuple(manifest["speed_range_kmh"]), manifest["speed_step_kmh"],
+                       manifest["longest_wave_m"])
+    rms = {}
+    every_5s = SensorFaults(dropout_s=0.05, dropout_every_s=5.0)
+    for label, faults in [("clean", None), ("50ms", every_5s),
+                          ("200ms", SensorFaults(dropout_s=0.2, dropout_every_s=3.0))]:
+        sc = scenario("lcpc-plates", seed=1, sensors=sensors, rate_hz=manifest["rate_hz"],
+                      length_m=620.0,
+                      **({} if faults is None else {"faults": faults}))
+        meas = sc.simulate()
+        mirror = causal_estimate(observer, meas, config, check=False)
+        channels = np.column_stack([meas.channels[c] for c in manifest["channels"]])
+        road, _, status = toolchain.replay(out / "build" / "host" / "replay",
+                                           np.column_stack([channels, meas.speed]), 4)
+        rms[label] = accuracy(road.astype(float), meas).rms_mm
+        assert accuracy(road.astype(float), meas, truth_u=mirror.u).rms_mm < 0.01
+        not_valid = (status & (2 | 4 | 8 | 16 | 32)) != 0
+        if faults is None:
+            assert mirror.valid is None and not not_valid.any()
+            continue
+        np.testing.assert_array_equal(not_valid, ~mirror.valid)
+        gaps = mirror.metadata["gaps"]
+        assert gaps["missing_samples"] == int(np.isnan(channels).any(axis=1).sum()) > 0
+        counts = GapCounts.at(meas.dt)
+        if label == "200ms":  # every gap restarts: settle samples flagged after each
+            assert len(gaps["restarts_s"]) >= 6
+            for t in gaps["restarts_s"]:
+                k = int(round(t / meas.dt))
+                assert np.all(status[k:k + counts.settle] & 32) and status[k - 1] & 16
+        else:
+            assert gaps["restarts_s"] == []
+    if sensors == "paper":
+        # measured: +9.5 % (seven 50 ms dropouts in 31 s, every sample scored)
+        assert rms["50ms"] <= 1.15 * rms["clean"], rms
+
+
+def test_step_masked_equals_a_missing_channel(packages, tmp_path):
+    """The caller's ok flag 0 on a finite channel is the same gap as a NaN in it, bit for
+    bit."""
+    out, manifest = packages("full_car", "sta")
+    prefix, n_y = manifest["prefix"], len(manifest["channels"])
+    program = tmp_path / "masked.c"
+    program.write_text(f"""#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include "{prefix}.h"
+static {prefix}_state a, b;
+int main(void)
+{{
+    float y[{n_y}], z[{n_y}], ra[4], la[4], rb[4], lb[4];
+    uint8_t ok[{n_y}];
+    unsigned k, j, differ = 0U, sa = 0U, sb = 0U;
+    {prefix}_init(&a);
+    {prefix}_init(&b);
+    for (k = 0U; k < 2000U; k++) {{
+        for (j = 0U; j < {n_y}U; j++) {{
+            y[j] = 0.002f * sinf(0.01f * (float)(k * (j + 1U)));
+            z[j] = y[j];
+            ok[j] = 1U;
+        }}
+        if ((k % 500U) >= 480U) {{
+            ok[1] = 0U;
+            z[1] = NAN;
+        }}
+        sa |= {prefix}_step_masked(&a, y, ok, 20.0f, ra, la);
+        sb |= {prefix}_step(&b, z, 20.0f, rb, lb);
+        differ += (memcmp(ra, rb, sizeof ra) != 0) || (memcmp(la, lb, sizeof la) != 0);
+    }}
+    printf("%u %u %u\\n", differ, sa, sb);
+    return 0;
+}}
+""")
+    exe = tmp_path / "masked"
+    subprocess.run(["cc", "-std=c99", "-O2", f"-I{out / 'include'}", f"-I{out / 'src'}",
+                    str(program), str(out / "src" / f"{prefix}.c"), "-lm", "-o", str(exe)],
+                   check=True)
+    differ, sa, sb = (int(v) for v in subprocess.run([str(exe)], capture_output=True,
+                                                     text=True, check=True).stdout.split())
+    assert differ == 0 and sa == sb and sa & 16 and sa & 32
 
 
 def test_export_refuses_to_overwrite_a_foreign_folder(tmp_path):

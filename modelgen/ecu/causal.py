@@ -123,23 +123,46 @@ def svf_transfer(f: float, q: float) -> tuple[Array, Array]:
 
 def causal_coordinates(plan: CausalPlan, channels: Array, dt: float) -> Array:
     """y (N, n_q) from the input channels (N, n_channels), causally (module doc)."""
-    from scipy.signal import lfilter
-
-    b = np.array(channels, dtype=np.float64)
-    if plan.direct:
-        return b
-    if plan.svf is not None:
-        num, den = svf_transfer(*plan.svf)
-    for k, flag in enumerate(plan.integrated):
-        if flag:
-            v = lfilter(num, den, _trapezoid(b[:, k], dt))
-            b[:, k] = lfilter(num, den, _trapezoid(v, dt))
-    return b @ plan.G.T  # type: ignore[union-attr]
+    return CausalChain(plan, dt).feed(channels)
 
 
-def _trapezoid(a: Array, dt: float) -> Array:
-    """Running trapezoidal integral from 0 (sequential sums, as the package accumulates)."""
-    return np.concatenate([[0.0], np.cumsum(0.5 * dt * (a[1:] + a[:-1]))])
+class CausalChain:
+    """The causal preprocessing with its state, fed in consecutive pieces: a piece at a time
+    gives the bits of one call over the whole (the filters carry their states over)."""
+
+    def __init__(self, plan: CausalPlan, dt: float) -> None:
+        self.plan, self.dt = plan, float(dt)
+        if plan.svf is not None:
+            self.num, self.den = svf_transfer(*plan.svf)
+        n = len(self.num) - 1 if plan.svf is not None else 0
+        # per integrated channel: [previous input, running sum, filter state] twice
+        self.state = {k: [[None, 0.0, np.zeros(n)], [None, 0.0, np.zeros(n)]]
+                      for k, flag in enumerate(plan.integrated) if flag and not plan.direct}
+
+    def feed(self, channels: Array) -> Array:
+        """y (n, n_q) of the next n samples of the input channels (n, n_channels)."""
+        from scipy.signal import lfilter
+
+        b = np.array(channels, dtype=np.float64)
+        if self.plan.direct:
+            return b
+        for k, stages in self.state.items():
+            v = b[:, k]
+            for stage in stages:
+                v, stage[2] = lfilter(self.num, self.den, self._trapezoid(stage, v),
+                                      zi=stage[2])
+            b[:, k] = v
+        return b @ self.plan.G.T  # type: ignore[union-attr]
+
+    def _trapezoid(self, stage: list[Any], a: Array) -> Array:
+        """Running trapezoidal integral from 0 (sequential sums, as the package accumulates)."""
+        prev = a[0] if stage[0] is None else stage[0]
+        steps = 0.5 * self.dt * (a + np.concatenate([[prev], a[:-1]]))
+        if stage[0] is None:
+            steps[0] = 0.0
+        out = np.cumsum(np.concatenate([[stage[1]], steps]))[1:]
+        stage[0], stage[1] = a[-1], out[-1]
+        return out
 
 
 def channel_matrix(meas: Any, plan: CausalPlan) -> Array:

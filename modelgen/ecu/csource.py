@@ -32,6 +32,10 @@ class ExportSpec:
         Sample time (s).
     notice : str
         The licence and provenance notice (lines without comment markers).
+    predict : ndarray (n_q, n_x)
+        The observer's one-step prediction of y from its state (gaps: y = A x).
+    gaps : GapCounts
+        The gap rules in samples (:mod:`modelgen.ecu.bridging`).
     """
 
     vehicle: str
@@ -44,6 +48,8 @@ class ExportSpec:
     inputs: tuple[str, ...]
     dt: float
     notice: str
+    predict: Any
+    gaps: Any
 
     @property
     def prefix(self) -> str:
@@ -91,6 +97,8 @@ def header(spec: ExportSpec) -> str:
  *     static {P}_state st;                 (static storage: no malloc anywhere)
  *     {P}_init(&st);                       (once; again to restart)
  *     status = {P}_step(&st, y, speed_mps, road, loads);
+ *   or, with the caller's validity flags per channel (a bus timeout, a sensor fault bit):
+ *     status = {P}_step_masked(&st, y, ok, speed_mps, road, loads);
  *
  * y[{M}_NY]: the raw sensor channels of this sample in the order and units of the
  * {M}_Y_* macros below; speed_mps: the forward speed in m/s (>= 0); road[{M}_NU]: the
@@ -101,6 +109,14 @@ def header(spec: ExportSpec) -> str:
  * (the functions are reentrant for distinct states). Run time is bounded: straight-line code,
  * no loop depends on the data; no recursion, no double, no errno (build with
  * -fno-math-errno), no libm call but sqrtf and fabsf.
+ *
+ * A channel is missing when it is NaN or infinite or its ok flag is 0. The sample is then
+ * bridged on the observer's model: each coordinate a missing channel feeds takes the
+ * observer's own prediction (no output injection from it), and a missing accelerometer is
+ * integrated as 0 (its velocity held). A gap longer than
+ * {M}_MAX_GAP_SAMPLES restarts the observer and the preprocessing at the first complete
+ * sample after it; a gap before the first complete sample skips those samples. The estimate
+ * is valid when status has none of the bits {M}_STATUS_NOT_VALID.
  *
  * status is a bit set ({M}_OK = 0): see the {M}_STATUS_* macros. */
 #define {M}_RATE_HZ {round(1.0 / spec.dt)}U
@@ -117,6 +133,10 @@ def header(spec: ExportSpec) -> str:
 #define {M}_SPEED_QUANTUM_MPS {float_literal(SPEED_QUANTUM)}
 /* m or rad: |y - q_hat| beyond it the observer has lost sliding */
 #define {M}_RESIDUAL_BOUND {float_literal(DIVERGENCE_BOUND)}
+/* gaps, in samples: bridged up to this long, then a restart */
+#define {M}_MAX_GAP_SAMPLES {spec.gaps.max_gap}U
+#define {M}_RECOVER_SAMPLES {spec.gaps.recover}U   /* SETTLING after a bridged gap */
+#define {M}_SETTLE_SAMPLES {spec.gaps.settle}U    /* SETTLING after a restart */
 """)
     out.append("/* Input channels: index in y, then the unit and what the channel measures. */")
     for k, (name, unit, what) in enumerate(spec.channels):
@@ -129,7 +149,8 @@ def header(spec: ExportSpec) -> str:
 #define {M}_OK 0U
 #define {M}_STATUS_SPEED_CLAMPED 1U   /* speed outside the schedule range: the nearest end's
                                            gains */
-#define {M}_STATUS_INPUT_REJECTED 2U  /* a channel or the speed is not finite: the sample is skipped
+#define {M}_STATUS_INPUT_REJECTED 2U  /* the speed is not finite, or a channel is missing before
+                                           the first complete sample: the sample is skipped
                                            (state held), the outputs repeat the last ones */
 #define {M}_STATUS_SLIDING_LOST 4U    /* residual above the bound: the estimate is unreliable
                                            until it returns below (e.g. a road event beyond the
@@ -137,6 +158,13 @@ def header(spec: ExportSpec) -> str:
 #define {M}_STATUS_RESTARTED 8U       /* the state became non-finite: the observer restarts at the
                                            next sample from its measurement (the preprocessing
                                            too), the outputs repeat the last ones */
+#define {M}_STATUS_BRIDGED 16U        /* a channel is missing: the sample ran on the observer's
+                                           model (see the calling sequence) */
+#define {M}_STATUS_SETTLING 32U       /* after a gap or a restart: the observer is re-entering its
+                                           sliding mode */
+/* the bits after which the outputs are not an estimate of this sample's road */
+#define {M}_STATUS_NOT_VALID ({M}_STATUS_INPUT_REJECTED | {M}_STATUS_SLIDING_LOST | \\
+    {M}_STATUS_RESTARTED | {M}_STATUS_BRIDGED | {M}_STATUS_SETTLING)
 
 typedef struct {{
     float x[2][{M}_NX];      /* observer state, double-buffered (x[cur] is current) */
@@ -146,10 +174,13 @@ typedef struct {{
     float loads[{M}_NU];
     float held_speed;        /* m/s: the speed c was computed at */
     uint32_t samples;        /* samples processed since init */
+    uint32_t gap;            /* missing samples in the current gap */
+    uint32_t settling;       /* samples still flagged SETTLING */
     uint8_t cur;             /* 0 or 1 */
     uint8_t started;         /* 0 until the first accepted sample */
     uint8_t clamped;         /* held_speed is outside the schedule range */
     uint8_t probe;           /* the next states checked for finiteness */
+    uint8_t restart;         /* restart at the next complete sample */
 }} {P}_state;
 
 /* Reset the state: the next sample starts the observer at its measurement. */
@@ -158,6 +189,10 @@ void {P}_init({P}_state *st);
 /* One sample (see the calling sequence above); returns the status bits. */
 uint32_t {P}_step({P}_state *st, const float y[{M}_NY], float speed_mps,
                   float road[{M}_NU], float loads[{M}_NU]);
+
+/* The same with the caller's flags: channel j is used only when ok[j] != 0. */
+uint32_t {P}_step_masked({P}_state *st, const float y[{M}_NY], const uint8_t ok[{M}_NY],
+                         float speed_mps, float road[{M}_NU], float loads[{M}_NU]);
 
 #ifdef __cplusplus
 }}
@@ -204,6 +239,7 @@ def source(spec: ExportSpec) -> str:
     out.append(fast_src)
     out.append(_schedule_c(P, M, n_gains, tables["schedule"]))
     out.append(_preprocess_c(spec, tables))
+    out.append(_bridge_c(spec))
     out.append(_step_c(P, M))
     return "\n".join(out)
 
@@ -345,6 +381,54 @@ static void {P}_coordinates(float pre[{M}_NPRE], const float b[{M}_NY], float q[
     return body
 
 
+def _flags(values: Any) -> str:
+    return ", ".join("1U" if v else "0U" for v in values)
+
+
+def _bridge_c(spec: ExportSpec) -> str:
+    """The coordinates missing channels feed, from the observer's prediction
+    (:mod:`modelgen.ecu.bridging`)."""
+    from modelgen.ecu.bridging import coordinate_uses
+
+    P, M = spec.prefix, spec.macro
+    A = np.asarray(spec.predict)
+    uses = coordinate_uses(spec.plan, A.shape[0])
+    rows = ",\n".join("        {\n" + _floats(r, indent="            ") + "\n        }"
+                      for r in A)
+    use_rows = ",\n".join(f"        {{ {_flags(r)} }}" for r in uses)
+    return f"""/* Each coordinate of y a missing channel feeds takes the observer's one-step
+ * prediction y = A x from its state x after the previous sample (the value that makes its
+ * output error zero: no injection from it). */
+static void {P}_predict(const float x[{M}_NX], const uint8_t miss[{M}_NY], float q[{M}_NQ])
+{{
+    static const float A[{M}_NQ][{M}_NX] = {{
+{rows}
+    }};
+    /* uses[i][j]: coordinate i is formed from channel j */
+    static const uint8_t uses[{M}_NQ][{M}_NY] = {{
+{use_rows}
+    }};
+    uint32_t i;
+    uint32_t j;
+    for (i = 0U; i < {M}_NQ; i++) {{
+        uint8_t gone = 0U;
+        for (j = 0U; j < {M}_NY; j++) {{
+            if ((uses[i][j] != 0U) && (miss[j] != 0U)) {{
+                gone = 1U;
+            }}
+        }}
+        if (gone != 0U) {{
+            float acc = 0.0f;
+            for (j = 0U; j < {M}_NX; j++) {{
+                acc += A[i][j] * x[j];
+            }}
+            q[i] = acc;
+        }}
+    }}
+}}
+"""
+
+
 def _step_c(P: str, M: str) -> str:
     return f"""void {P}_init({P}_state *st)
 {{
@@ -369,22 +453,59 @@ def _step_c(P: str, M: str) -> str:
     st->started = 0U;
     st->clamped = 0U;
     st->probe = 0U;
+    st->gap = 0U;
+    st->settling = 0U;
+    st->restart = 0U;
 }}
 
 uint32_t {P}_step({P}_state *st, const float y[{M}_NY], float speed_mps,
                   float road[{M}_NU], float loads[{M}_NU])
+{{
+    uint8_t ok[{M}_NY];
+    uint32_t j;
+    for (j = 0U; j < {M}_NY; j++) {{
+        ok[j] = 1U;
+    }}
+    return {P}_step_masked(st, y, ok, speed_mps, road, loads);
+}}
+
+/* The gap bookkeeping at a complete sample after missing ones: the restart or the recovery. */
+static void {P}_gap_closed({P}_state *st)
+{{
+    uint32_t hold = {M}_RECOVER_SAMPLES;
+    if (st->restart != 0U) {{
+        st->started = 0U;
+        hold = {M}_SETTLE_SAMPLES;
+    }}
+    if (st->settling < hold) {{
+        st->settling = hold;
+    }}
+    st->gap = 0U;
+    st->restart = 0U;
+}}
+
+uint32_t {P}_step_masked({P}_state *st, const float y[{M}_NY], const uint8_t ok[{M}_NY],
+                         float speed_mps, float road[{M}_NU], float loads[{M}_NU])
 {{
     uint32_t status = {M}_OK;
     uint32_t i;
     float q[{M}_NQ];
     float residual[1];
     float s[{M}_NS];
+    float b[{M}_NY];
+    uint8_t miss[{M}_NY];
+    uint8_t missing = 0U;
+    uint8_t first;
     float bad = speed_mps - speed_mps; /* NaN when a value is inf or NaN, else 0 */
-    const uint8_t first = (st->started == 0U) ? 1U : 0U;
     for (i = 0U; i < {M}_NY; i++) {{
-        bad += y[i] - y[i];
+        const float d = y[i] - y[i];
+        miss[i] = ((ok[i] == 0U) || (d != 0.0f)) ? 1U : 0U;
+        missing |= miss[i];
     }}
-    if (bad != 0.0f) {{
+    if ((bad != 0.0f) || ((missing != 0U) && (st->started == 0U))) {{
+        if (bad == 0.0f) {{
+            st->restart = 1U; /* a gap before the first complete sample: settle after it */
+        }}
         status |= {M}_STATUS_INPUT_REJECTED;
         for (i = 0U; i < {M}_NU; i++) {{
             road[i] = st->road[i];
@@ -392,12 +513,32 @@ uint32_t {P}_step({P}_state *st, const float y[{M}_NY], float speed_mps,
         }}
         return status;
     }}
+    if (missing != 0U) {{
+        status |= {M}_STATUS_BRIDGED;
+        if (st->gap < {M}_MAX_GAP_SAMPLES) {{
+            st->gap++;
+        }} else {{
+            st->restart = 1U;
+        }}
+    }} else if ((st->gap > 0U) || (st->restart != 0U)) {{
+        {P}_gap_closed(st);
+    }} else {{
+        /* a complete sample in a complete run */
+    }}
+    first = (st->started == 0U) ? 1U : 0U;
     if ((first != 0U) || (fabsf(speed_mps - st->held_speed) >= {M}_SPEED_QUANTUM_MPS)) {{
         st->held_speed = speed_mps;
         st->clamped = {P}_schedule(speed_mps, s);
         {P}_coef(s, st->c);
     }}
-    {P}_coordinates(st->pre, y, q, first);
+    for (i = 0U; i < {M}_NY; i++) {{
+        /* a missing accelerometer is integrated as 0: its velocity held through the gap */
+        b[i] = (miss[i] != 0U) ? 0.0f : y[i];
+    }}
+    {P}_coordinates(st->pre, b, q, first);
+    if (missing != 0U) {{
+        {P}_predict(st->x[st->cur], miss, q);
+    }}
     if (first != 0U) {{
         for (i = 0U; i < {M}_NX; i++) {{
             st->x[st->cur][i] = (i < {M}_NQ) ? q[i] : 0.0f;
@@ -437,6 +578,10 @@ uint32_t {P}_step({P}_state *st, const float y[{M}_NY], float speed_mps,
     }}
     if (st->clamped != 0U) {{
         status |= {M}_STATUS_SPEED_CLAMPED;
+    }}
+    if (st->settling > 0U) {{
+        status |= {M}_STATUS_SETTLING;
+        st->settling--;
     }}
     return status;
 }}

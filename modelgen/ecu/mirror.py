@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from modelgen.ecu.causal import CausalPlan, causal_coordinates, causal_plan, channel_matrix
+from modelgen.ecu.bridging import GapCounts, causal_gap_plan, prediction_matrix
+from modelgen.ecu.causal import CausalChain, CausalPlan, causal_plan, channel_matrix
 from modelgen.ecu.schedule import (
     DEFAULT_RANGE_KMH,
     DEFAULT_STEP_KMH,
@@ -65,23 +66,48 @@ def causal_estimate(observer: Any, meas: Any, config: EcuConfig | None = None,
 
         raise DataError(f"measurement is of vehicle {meas.vehicle!r}, the observer of "
                         f"{observer.model.name!r}")
-    meas.validate()
+    meas.validate(gaps=True)
     plan, schedule = pipeline(observer, meas, config)
-    Y = causal_coordinates(plan, channel_matrix(meas, plan), meas.dt)
-    held = held_speeds(meas.speed)
-    x0 = None
-    states, outs = [], []
-    starts = [0, *np.flatnonzero(np.diff(held) != 0) + 1, len(held)]
+    B = channel_matrix(meas, plan)
+    if np.isfinite(B).all():
+        gaps, first, segments = None, 0, [(0, len(B))]
+    else:
+        gaps, first = causal_gap_plan(plan, B, observer.layout.ny, GapCounts.at(meas.dt))
+        ends = [*gaps.restarts[1 if first > 0 else 0:], len(B)]
+        segments = list(zip([first, *ends[:-1]], ends, strict=True))
+        A = prediction_matrix(observer, meas.dt, config.reference_speed)
+    n_out = sum(len(names) for _, names in observer.layout.outputs)
+    # the samples before the first complete one are skipped: state and outputs 0
+    states = [np.zeros((first, observer.layout.nx))]
+    outs = [np.zeros((first, n_out))]
     clamped_any = False
-    for a, b in zip(starts[:-1], starts[1:], strict=True):
-        s, clamped = schedule_vector(schedule, float(held[a]))
-        clamped_any |= clamped
-        gains = dict(zip(schedule.names, (float(g) for g in s[1:]), strict=True))
-        p = observer.parameter_vector(gains, float(s[0]))
-        X, OUT = observer.run_arrays(Y[a:b], p, meas.dt, x0)
-        x0 = X[-1]
-        states.append(X)
-        outs.append(OUT)
+    for lo, hi in segments:
+        # a restart starts the preprocessing from rest and the schedule at its speed
+        chain = CausalChain(plan, meas.dt)
+        missing = None if gaps is None else gaps.missing[lo:hi]
+        held = held_speeds(meas.speed[lo:hi])
+        cuts = {0, len(held), *(np.flatnonzero(np.diff(held) != 0) + 1)}
+        if missing is not None:
+            rows = np.flatnonzero(~np.isfinite(B[lo:hi]).all(axis=1))
+            cuts |= {*rows, *(rows + 1)}
+        cuts = sorted(c for c in cuts if c <= len(held))
+        x0 = None
+        for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+            s, clamped = schedule_vector(schedule, float(held[a]))
+            clamped_any |= clamped
+            gains = dict(zip(schedule.names, (float(g) for g in s[1:]), strict=True))
+            p = observer.parameter_vector(gains, float(s[0]))
+            raw = B[lo + a:lo + b]
+            bridged = missing is not None and not np.isfinite(raw).all()
+            if bridged:
+                raw = np.where(np.isfinite(raw), raw, 0.0)  # the package's substitute
+            y = chain.feed(raw)
+            if bridged:
+                y[0, missing[a]] = (A @ x0)[missing[a]]
+            X, OUT = observer.run_arrays(y, p, meas.dt, x0)
+            x0 = X[-1]
+            states.append(X)
+            outs.append(OUT)
     design = {"gains": gains, "dt": float(meas.dt), "speed_mps": float(held[-1]),
               "road_class": observer.road_class, "margin": observer.margin,
               "source": "schedule", "causal": True,
@@ -89,5 +115,8 @@ def causal_estimate(observer: Any, meas: Any, config: EcuConfig | None = None,
               "speed_clamped": clamped_any,
               "highpass_hz": plan.cutoff_hz}
     sensors = {"verdict": "causal", "channels": list(plan.channels)}
-    return observer._estimate(meas, np.vstack(states), np.vstack(outs), check, design,
-                              sensors)
+    est = observer._estimate(meas, np.vstack(states), np.vstack(outs), check, design,
+                             sensors, gaps)
+    if gaps is not None:
+        est.metadata["gaps"]["bridge"] = "predict"
+    return est

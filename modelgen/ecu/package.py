@@ -31,6 +31,7 @@ import numpy as np
 
 from modelgen import __version__
 from modelgen.codegen.ecu_core import ExportCore, export_core
+from modelgen.ecu.bridging import GapCounts, prediction_matrix
 from modelgen.ecu.causal import CausalPlan, channel_matrix
 from modelgen.ecu.csource import ExportSpec, c_comment, header, source
 from modelgen.ecu.mirror import EcuConfig, pipeline
@@ -147,7 +148,9 @@ def export_package(vehicle: Any, method: str, scheme: str, out_dir: Path, *,
     plan, schedule = pipeline(observer, meas, config)
     core = export_core(model, observer.method, observer.scheme, observer.params, meas.dt)
     spec = ExportSpec(model.name, observer.method, observer.scheme, core, schedule, plan,
-                      _channel_rows(model, meas, plan), tuple(model.inputs), meas.dt, "")
+                      _channel_rows(model, meas, plan), tuple(model.inputs), meas.dt, "",
+                      prediction_matrix(observer, meas.dt, config.reference_speed),
+                      GapCounts.at(meas.dt))
     prefix = spec.prefix
     files = _files(spec, model)
     window = _golden_window(meas)

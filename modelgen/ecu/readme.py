@@ -111,10 +111,16 @@ for (;;) {{                            /* every {1e3 / manifest['rate_hz']:g} ms
 * `road[{M}_NU]` (m, positive up, relative to the start) and `loads[{M}_NU]` (N, vertical
   tyre force, 0 when the tyre has left the road), in the order {inputs};
 * `status`: `{M}_OK` or bits `SPEED_CLAMPED` (outside {lo:g}-{hi:g} km/h: the nearest end's
-  gains), `INPUT_REJECTED` (a channel or the speed is NaN or infinite: the sample is skipped,
-  the outputs repeat), `SLIDING_LOST` (|y - q_hat| above {M}_RESIDUAL_BOUND: a road event
-  beyond the gains' design; the estimate is unreliable until the bit clears), `RESTARTED` (the
-  state became non-finite: the observer restarts from the next sample).
+  gains), `INPUT_REJECTED` (the speed is NaN or infinite, or a channel is missing before the
+  first complete sample: the sample is skipped, the outputs repeat), `SLIDING_LOST`
+  (|y - q_hat| above {M}_RESIDUAL_BOUND: a road event beyond the gains' design; the estimate
+  is unreliable until the bit clears), `RESTARTED` (the state became non-finite: the observer
+  restarts from the next sample), `BRIDGED` (a channel is missing: NaN, infinite, or its flag
+  0 in `{P}_step_masked(&st, y, ok, speed_mps, road, loads)`; the coordinates it feeds take
+  the observer's own prediction, a missing accelerometer is integrated as 0; a gap longer than
+  {M}_MAX_GAP_SAMPLES samples restarts the observer after it), `SETTLING` (after a gap or
+  such a restart, while the observer re-enters its sliding mode). The estimate of a sample is
+  valid when `(status & {M}_STATUS_NOT_VALID) == 0`.
 
 | index | macro | unit | channel |
 |---|---|---|---|
