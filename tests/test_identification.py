@@ -167,3 +167,20 @@ def test_cli_identify_spectral(body_accelerometer_drive, tmp_path, capsys):
     assert doc["identified"]["c_s"]["value"] == pytest.approx(truth["c_s"], rel=0.03)
     assert load_model("quarter_car").load_parameters(out).values["c_s"] == pytest.approx(
         doc["identified"]["c_s"]["value"])
+
+
+def test_quartercar_s_own_car_from_its_body_accelerometer(capsys):
+    """quartercar's setting (its car1, body accelerometer alone, 10 m/s, 100 Hz): the four
+    quantities its EM estimates within 3 % (its published EM: mass ratio +312 %, body
+    frequency +84 %); the bench prints them."""
+    from modelgen.analysis.bench.identification import CAR1, car1_ratios, run_car1
+    from modelgen.cli import main
+
+    assert car1_ratios(CAR1)["epsilon"] == pytest.approx(6.67, abs=0.01)
+    assert car1_ratios(CAR1)["omega_s"] == pytest.approx(8.17, abs=0.01)
+    row = run_car1(2, "C", 2000.0)
+    assert row["max_error_pct"] < 3.0, row
+    assert main(["bench", "identification", "--body-accelerometer", "--seeds", "1",
+                 "--length", "1000", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert max(abs(e) for e in doc["drives"][0]["errors_pct"].values()) < 3.0
