@@ -106,9 +106,9 @@ def test_causal_integration_is_the_designed_linear_filter():
 
 def test_causal_estimate_at_a_node_speed_is_the_offline_estimate():
     """With a direct suite, at a speed on a schedule node, the ECU pipeline is the offline
-    observer run with the gains designed at that speed."""
+    observer run with the gains designed at that speed (and its latency kept: causal)."""
     meas = scenario("lcpc-plates", length_m=60.0).simulate()
-    obs = Observer("full_car", "sta", precision="f32")
+    obs = Observer("full_car", "sta", precision="f32", align=False)
     offline = obs.run(meas)
     causal = causal_estimate(obs, meas, EcuConfig((32.0, 72.0)))
     assert causal.metadata["design"]["causal"] is True

@@ -42,7 +42,8 @@ def test_a_stream_of_uneven_pieces_equals_one_run(drive):
 
 
 def test_run_continues_from_a_final_state(drive):
-    obs = Observer("quarter_car", "smo1", "implicit", dt=drive.dt, speed=20.0)
+    # causal pieces continue bit for bit (aligned ones look ahead across the cut: stream)
+    obs = Observer("quarter_car", "smo1", "implicit", dt=drive.dt, speed=20.0, align=False)
     first, second = pieces(drive, [3000])
     a = obs.run(first)
     b = obs.run(second, x0=a.final_state)

@@ -50,6 +50,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="run the ECU's pipeline (modelgen export): causal preprocessing, the "
                    "gain schedule over --speed-range, the observer at --precision (f32 for "
                    "what the exported package computes)")
+    p.add_argument("--keep-latency", action="store_true",
+                   help="leave the road estimate as the observer outputs it sample by sample "
+                   "(default: smo1 and sta advanced by their filter's tau_eq, the whole file "
+                   "being known; --causal always keeps it)")
     p.add_argument("--speed-range", default="20..130", metavar="LOW..HIGH",
                    help="with --causal: the schedule's speed range in km/h (default 20..130)")
     p.add_argument("--score", action="store_true",
@@ -95,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             obs = Observer(model, args.estimator, args.scheme, args.gains, params,
                            precision=args.precision, baked=args.baked,
-                           road_class=args.road_class)
+                           road_class=args.road_class, align=not args.keep_latency)
             if args.causal:
                 from modelgen.ecu.mirror import EcuConfig, causal_estimate
                 from modelgen.ecu.schedule import parse_speed_range

@@ -115,8 +115,9 @@ def causal_estimate(observer: Any, meas: Any, config: EcuConfig | None = None,
               "speed_clamped": clamped_any,
               "highpass_hz": plan.cutoff_hz}
     sensors = {"verdict": "causal", "channels": list(plan.channels)}
+    # causal: the package cannot look ahead, its estimate keeps the observer's latency
     est = observer._estimate(meas, np.vstack(states), np.vstack(outs), check, design,
-                             sensors, gaps)
+                             sensors, gaps, align=False)
     if gaps is not None:
         est.metadata["gaps"]["bridge"] = "predict"
     return est

@@ -12,6 +12,7 @@ Runtime path: imports neither SymPy nor CasADi (the oracle does, through the mod
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
@@ -33,6 +34,7 @@ from modelgen.estimation.gaps import (
     prediction,
     run_bridged,
 )
+from modelgen.estimation.latency import advance_stream, aligned, latency_s
 from modelgen.estimation.noise import estimated_sigmas
 from modelgen.estimation.preprocess import checked_plan, measured_coordinates
 from modelgen.metrics.iso8608 import ROAD_CLASSES
@@ -112,6 +114,12 @@ class Observer:
         gains). ``measured`` makes a run's design depend on the whole drive, so :meth:`stream`
         (which designs from its first piece) and piecewise batch runs then differ from
         :meth:`run`; ``design`` keeps them bit-identical.
+    align : bool
+        Remove the observer's known latency from the road estimate (u and zeta advanced by
+        tau_eq for smo1 and sta, :mod:`modelgen.estimation.latency`): the default for these
+        offline estimates, where the whole recording is known (lcpc-plates: smo1-implicit
+        0.286 -> 0.094 mm). False keeps the causal estimate (what the compiled step outputs
+        sample by sample, and the ECU).
 
     Raises
     ------
@@ -125,7 +133,8 @@ class Observer:
                  precision: Precision = "f64", baked: bool = False, dt: float | None = None,
                  speed: float | None = None, road_class: str = "C",
                  margin: float = DEFAULT_MARGIN, max_gap_s: float = DEFAULT_MAX_GAP_S,
-                 bridge: str = "interpolate", noise: str = "design") -> None:
+                 bridge: str = "interpolate", noise: str = "design", align: bool = True
+                 ) -> None:
         self.method, self.scheme = check_method(method), check_scheme(scheme)
         self.precision = check_precision(precision)
         if not isinstance(baked, bool):
@@ -148,6 +157,9 @@ class Observer:
         if noise not in ("measured", "design"):
             raise SpecError(f"noise must be 'measured' or 'design', got {noise!r}")
         self.noise = noise
+        if not isinstance(align, bool):
+            raise SpecError(f"align must be True or False, got {align!r}")
+        self.align = align
         if params is not None and not isinstance(params, str | Path | ParameterSet):
             raise SpecError(f"params must be a parameter set name, a TOML path or a "
                             f"ParameterSet, got {params!r}")
@@ -316,9 +328,9 @@ class Observer:
         measurement : Measurement
         x0 : ndarray (n_x,), optional
             Continue from this state (an earlier estimate's ``final_state``): with the gains
-            designed at construction (``dt`` and ``speed`` given), a drive cut in consecutive
-            pieces gives, piece by piece, the bits of one run over the whole (see also
-            :meth:`stream`).
+            designed at construction (``dt`` and ``speed`` given) and ``align=False``, a drive
+            cut in consecutive pieces gives, piece by piece, the bits of one run over the
+            whole (an aligned estimate looks ahead across the cut: use :meth:`stream`).
         check : bool
             Raise DivergenceError when the residual leaves
             :data:`~modelgen.observers.policy.DIVERGENCE_BOUND` or a state is not finite.
@@ -427,13 +439,9 @@ class Observer:
         return [(X[k // lanes, :, :, k % lanes], OUT[k // lanes, :, :, k % lanes])
                 for k in range(len(drives))]
 
-    def stream(self, pieces: Iterable[Measurement], check: bool = True) -> Iterator[Estimate]:
-        """Estimate a drive given as consecutive pieces, one estimate per piece.
-
-        The state carries over from piece to piece and the gains are designed once, from the
-        first piece unless given at construction: the estimates are, piece by piece, the bits
-        of :meth:`run` over the whole drive.
-        """
+    def _stream_causal(self, pieces: Iterable[Measurement], check: bool
+                       ) -> Iterator[Estimate]:
+        """:meth:`stream` without the latency removed."""
         x0 = None
         design = self._design
         for piece in pieces:
@@ -450,7 +458,27 @@ class Observer:
                                      self.initial_state, self._predictor(design, dt), Y, gaps,
                                      x0, "predict")
             x0 = X[-1]
-            yield self._estimate(piece, X, OUT, check, design, sensors, gaps)
+            yield self._estimate(piece, X, OUT, check, design, sensors, gaps, align=False)
+
+    def stream(self, pieces: Iterable[Measurement], check: bool = True) -> Iterator[Estimate]:
+        """Estimate a drive given as consecutive pieces, one estimate per piece.
+
+        The state carries over from piece to piece and the gains are designed once, from the
+        first piece unless given at construction: the estimates are, piece by piece, the bits
+        of :meth:`run` over the whole drive. With ``align`` a piece is yielded once the
+        samples its latency looks ahead to have arrived (a few samples, possibly a few short
+        pieces, late; :func:`~modelgen.estimation.latency.advance_stream`).
+        """
+        raw = self._stream_causal(pieces, check)
+        if not self.align:
+            yield from raw
+            return
+        first = next(raw, None)
+        if first is None:
+            return
+        lat = latency_s(self.method, first.metadata["design"]["gains"])
+        yield from advance_stream(itertools.chain([first], raw), lat / first.metadata[
+            "design"]["dt"], lat)
 
     def run_oracle(self, measurement: Measurement, x0: Array | None = None,
                    check: bool = True) -> Estimate:
@@ -492,7 +520,19 @@ class Observer:
 
     def _estimate(self, measurement: Measurement, X: Array, OUT: Array, check: bool,
                   design: Mapping[str, Any], sensors: Mapping[str, Any],
-                  gaps: GapPlan | None = None) -> Estimate:
+                  gaps: GapPlan | None = None, align: bool | None = None) -> Estimate:
+        """The Estimate of a run's states and outputs, its latency removed when ``align``
+        (default: the observer's ``align``)."""
+        est = self._raw_estimate(measurement, X, OUT, check, design, sensors, gaps)
+        lat = latency_s(self.method, design["gains"])
+        if (self.align if align is None else align) and lat > 0.0:
+            return aligned(est, lat / float(design["dt"]), lat)
+        est.metadata["latency"] = {"seconds": lat, "removed": False}
+        return est
+
+    def _raw_estimate(self, measurement: Measurement, X: Array, OUT: Array, check: bool,
+                      design: Mapping[str, Any], sensors: Mapping[str, Any],
+                      gaps: GapPlan | None = None) -> Estimate:
         groups, start = {}, 0
         for name, names in self.layout.outputs:
             groups[name] = OUT[:, start:start + len(names)]

@@ -65,10 +65,10 @@ def measure(vehicle: str, observers: list[str], sensors: str, root: Path,
 
 def causal_accuracy(package: Path, manifest: dict[str, Any], scenario_name: str,
                     seed: int = 1, length_m: float | None = None) -> dict[str, Any]:
-    """On a scenario: the road error against the truth of the offline estimate, of the
-    Python mirror of the package's pipeline and of the package built on the host (replay),
-    and the difference between the package and the mirror (mm, band 0.5-50 m RMS and raw RMS
-    beyond the first 100 m)."""
+    """On a scenario: the road error against the truth of the offline estimate (with the
+    observer's latency kept, and removed), of the Python mirror of the package's pipeline and
+    of the package built on the host (replay), and the difference between the package and the
+    mirror (mm, band 0.5-50 m RMS and raw RMS beyond the first 100 m)."""
     from modelgen.analysis.evaluation import accuracy
     from modelgen.ecu import toolchain
     from modelgen.ecu.mirror import EcuConfig, causal_estimate
@@ -79,8 +79,10 @@ def causal_accuracy(package: Path, manifest: dict[str, Any], scenario_name: str,
     sc = scenario(scenario_name, seed=seed, sensors=manifest["sensors"],
                   rate_hz=manifest["rate_hz"], **changes)
     meas = sc.simulate()
+    # offline with the latency kept: what the package differs from is its causal
+    # preprocessing, not the look-ahead an offline estimate adds (offline_aligned_rms_mm)
     observer = Observer(manifest["vehicle"], manifest["observer"], manifest["scheme"],
-                        params=manifest.get("params"), precision="f32")
+                        params=manifest.get("params"), precision="f32", align=False)
     config = EcuConfig(tuple(manifest["speed_range_kmh"]), manifest["speed_step_kmh"],
                        manifest["longest_wave_m"])
     offline = observer.run(meas, check=False)
@@ -95,6 +97,10 @@ def causal_accuracy(package: Path, manifest: dict[str, Any], scenario_name: str,
     return {
         "scenario": scenario_name, "seed": seed, "samples": len(meas.time),
         "offline_rms_mm": accuracy(offline, meas).rms_mm,
+        "offline_aligned_rms_mm": accuracy(Observer(
+            manifest["vehicle"], manifest["observer"], manifest["scheme"],
+            params=manifest.get("params"), precision="f32").run(meas, check=False),
+            meas).rms_mm,
         "mirror_rms_mm": accuracy(mirror, meas).rms_mm,
         "package_rms_mm": accuracy(road, meas).rms_mm,
         "package_vs_mirror_band_rms_mm": accuracy(road, meas, truth_u=mirror.u).rms_mm,
