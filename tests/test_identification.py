@@ -184,3 +184,30 @@ def test_quartercar_s_own_car_from_its_body_accelerometer(capsys):
                  "--length", "1000", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert max(abs(e) for e in doc["drives"][0]["errors_pct"].values()) < 3.0
+
+
+def test_a_calibration_gives_the_estimate_of_the_true_vehicle():
+    """Weighed (body mass given) and one instrumented drive over a known road: the estimate
+    with the identified parameters within 5 % of the estimate told the truth's own values,
+    where the data sheet's cost +100 % or more (bench robustness, cell combined+cal)."""
+    from modelgen.analysis.bench.accuracy import run_estimator
+    from modelgen.analysis.bench.robustness import told_identified
+    from modelgen.analysis.evaluation import accuracy
+
+    worn = {"m_s": 1.2, "k_s": 0.8, "c_s": 0.7, "k_t": 1.1}
+    meas = dataclasses.replace(scenario("quarter-car", length_m=500.0), perturb=worn).simulate()
+    learn = dataclasses.replace(scenario("quarter-car", seed=7, sensors="instrumented",
+                                         length_m=700.0), perturb=worn).simulate()
+    told = told_identified(meas, learn, "calibration")
+    truth = meas.metadata["param_values"]
+    for name in ("k_s", "c_s", "k_t", "m_u"):
+        assert told.metadata["estimator_param_values"][name] == pytest.approx(truth[name],
+                                                                              rel=0.01)
+    true_vehicle = dataclasses.replace(meas, metadata={
+        **meas.metadata, "params": "", "params_file": "", "estimator_param_values": truth})
+
+    def err(m):
+        return accuracy(run_estimator("smo1-implicit", m), meas).rms_mm
+
+    assert err(told) <= 1.05 * err(true_vehicle)
+    assert err(meas) > 1.5 * err(true_vehicle)  # the data sheet's cost, for scale

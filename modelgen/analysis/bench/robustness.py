@@ -41,15 +41,17 @@ class Cell:
         ``speed_profile``); ``faults`` and ``speed_profile`` may be callables of the scenario.
     what : str
         The change in words.
-    identified : bool
+    identified : {"", "unknown-road", "calibration"}
         The estimators are told the parameters identified (:mod:`modelgen.identification`) on
-        another drive of the same vehicle (seed + 100) instead of the data sheet.
+        another drive of the same vehicle (seed + 100, the ``instrumented`` suite) instead of
+        the data sheet: on an unknown road with the data sheet's body mass, or as a
+        calibration (the vehicle weighed: its body mass given; the drive's road known).
     """
 
     name: str
     changes: dict[str, Any] = field(default_factory=dict)
     what: str = ""
-    identified: bool = False
+    identified: str = ""
 
 
 def cells() -> list[Cell]:
@@ -69,7 +71,11 @@ def cells() -> list[Cell]:
              "mass +20 %, stiffness -20 %, damping -30 %, tyre stiffness +10 %"),
         Cell("combined+id", {"perturb": dict(COMBINED)},
              "the combined mismatch, estimators told the parameters identified on another "
-             "drive of the vehicle", identified=True),
+             "drive of the vehicle (instrumented, unknown road, data-sheet body mass)",
+             identified="unknown-road"),
+        Cell("combined+cal", {"perturb": dict(COMBINED)},
+             "the combined mismatch, estimators told the parameters of a calibration: the "
+             "vehicle weighed, one instrumented drive over a known road", identified="calibration"),
         Cell("noise-x5", {"noise": 5.0}, "5 x every channel's noise sigma"),
         Cell("quant-0.5mm", {"faults": SensorFaults(quantization={"*_m": 0.0005})},
              "displacement channels quantized to 0.5 mm"),
@@ -92,14 +98,21 @@ def cell_scenario(base: Any, cell: Cell) -> Any:
     return replace(base, **changes)
 
 
-def told_identified(meas: Any, learn: Any) -> Any:
-    """``meas`` with the estimators told the parameters identified on the drive ``learn``
-    (unknown road; the body mass is the data sheet's, the scale reference)."""
+def told_identified(meas: Any, learn: Any, how: str = "unknown-road") -> Any:
+    """``meas`` with the estimators told the parameters identified on the drive ``learn``:
+    ``unknown-road`` (the body mass is the data sheet's, the scale reference) or
+    ``calibration`` (the body mass weighed, i.e. the truth's; the road of ``learn`` known)."""
     from modelgen.estimation.inputs import parameters_of, vehicle_of
     from modelgen.identification.identify import identify_drives
+    from modelgen.model.perturbation import matching
 
     model = vehicle_of(meas)
-    res = identify_drives([learn], model, parameters_of(meas, model), bootstrap=0)
+    start, roads = parameters_of(meas, model), None
+    if how == "calibration":
+        truth = learn.metadata["param_values"]
+        start = start.replace(**{n: truth[n] for n in matching(model.parameters, "body_mass")})
+        roads = [learn.truth.u]
+    res = identify_drives([learn], model, start, roads=roads, bootstrap=0)
     meta = {**meas.metadata, "params": "identified", "params_file": "",
             "estimator_param_values": dict(res.params.values),
             "identified": {"free": list(res.free), "validation": res.validation}}
@@ -173,8 +186,9 @@ def run_matrix(base: Any, seeds: Sequence[int], chosen: Sequence[Cell],
             try:
                 meas = cell_scenario(replace(base, seed=seed), cell).simulate()
                 if cell.identified:
-                    meas = told_identified(meas, cell_scenario(replace(base, seed=seed + 100),
-                                                               cell).simulate())
+                    learn = replace(base, seed=seed + 100, sensors="instrumented")
+                    meas = told_identified(meas, cell_scenario(learn, cell).simulate(),
+                                           cell.identified)
             except SpecError as exc:
                 if cell.name == "nominal":
                     raise

@@ -1,0 +1,63 @@
+"""The RIVA events road (``../shared/data/riva/pid_control.mat``, asmusskar/RIVA, Apache-2.0):
+50 m with events down to -99 mm, the IRI golden quarter car at 10 m/s (issue 13).
+
+The file holds the filtered profile and the golden car's body acceleration over it from
+RIVA's own simulation: our truth simulator reproduces that acceleration (an independent
+check of the model and the data), then the estimators recover the road from the simulated
+sensors. Figures (band-passed RMS mm beyond the first 5 m, seed 1): paper suite sta-implicit
+0.851, smo1-implicit 0.873 (1.99 and 1.79 with the latency kept), akf 2.08, akf-rts 0.43;
+the instrumented suite's accelerometers need longer than 50 m for the integrators' high-pass
+to settle (about 3 mm for every estimator).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from _shared import data_file
+
+from modelgen.analysis.bench.accuracy import run_estimator
+from modelgen.analysis.evaluation import accuracy
+from modelgen.world.obstacles import SampledProfile
+from modelgen.world.scenarios import scenario, simulate_drive
+
+
+@pytest.fixture(scope="module")
+def riva():
+    from scipy.io import loadmat
+
+    data = loadmat(data_file("riva/pid_control.mat"))
+    return {k: np.asarray(data[k], dtype=float).ravel()
+            for k in ("distance", "inpfilt", "acceleration", "time")}
+
+
+def drive(riva, sensors: str):
+    road = SampledProfile(riva["distance"], riva["inpfilt"], outside="hold")
+    sc = replace(scenario("quarter-car", sensors=sensors), params="golden", speed_kmh=36.0,
+                 length_m=49.0)
+    return simulate_drive(sc, road=road)
+
+
+def test_our_golden_car_reproduces_riva_s_body_acceleration(riva):
+    meas = drive(riva, "paper")
+    body = meas.truth.qdd[:, 1]  # z_s''
+    theirs = np.interp(meas.time, riva["time"], riva["acceleration"])
+    rel = np.sqrt(np.mean((body - theirs) ** 2)) / np.sqrt(np.mean(theirs ** 2))
+    assert rel < 0.01, rel
+
+
+def test_the_events_are_recovered_from_the_paper_suite(riva):
+    meas = drive(riva, "paper")
+    assert meas.truth.u.min() < -0.09  # the deepest event is in the drive
+    best = min(accuracy(run_estimator(name, meas), meas, skip_m=5.0).rms_mm
+               for name in ("smo1-implicit", "sta-implicit"))
+    kalman = accuracy(run_estimator("akf", meas), meas, skip_m=5.0).rms_mm
+    assert best < 1.0 and best < 0.5 * kalman, (best, kalman)
+
+
+def test_the_instrumented_suite_is_estimated_without_failing(riva):
+    meas = drive(riva, "instrumented")
+    err = accuracy(run_estimator("smo1-implicit", meas), meas, skip_m=5.0).rms_mm
+    assert np.isfinite(err) and err < 5.0, err
