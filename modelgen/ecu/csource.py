@@ -231,7 +231,7 @@ def source(spec: ExportSpec) -> str:
                 "dt), q = sqrt 2 */\n"
                 f"    const float f = {float_literal(f)};\n"
                 f"    const float q = {float_literal(q)};\n")
-            flags = ", ".join("1U" if f else "0U" for f in plan.integrated)
+            flags = _flags(plan.integrated)
             tables["coordinates"] += (f"    static const uint8_t integrated[{M}_NY] = "
                                       f"{{ {flags} }};\n")
     out.append("/* The observer's core, emitted from its CasADi expression graph. */")
