@@ -15,6 +15,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <stdint.h>
 
 #include "mg_registry.h"
 
@@ -283,7 +284,9 @@ PyDoc_STRVAR(run_lanes_doc,
 "[..., j, l]): x0 (G, nx, L), Y (G, N, ny, L), p (G L, np), dt (G L, 1) s; fills\n"
 "X (G, N, nx, L) and OUT (G, N, nout, L). Lane l of group g equals run() of that drive bit\n"
 "for bit. Arrays float64, C-contiguous, finite; X and OUT writable and sharing no memory\n"
-"with each other or the inputs. ValueError when the observer has no lanes variant.");
+"with each other or the inputs. ValueError when the observer has no lanes variant.\n"
+"Y, X and OUT starting on a 64-byte boundary run fastest (each row of L lanes is then\n"
+"whole cache lines: modelgen.runtime.aligned.aligned_empty).");
 
 /* A C-contiguous float64 buffer of exactly the given shape (ndim <= 4). */
 static int get_shaped(PyObject *obj, const char *arg, int ndim, const Py_ssize_t *shape,
@@ -354,7 +357,11 @@ static PyObject *core_run_lanes(PyObject *self, PyObject *args) {
         work_t m;
         if (work_alloc(e, &m)) goto r6;
         size_t per_lane = (size_t)(2 * e->nx + e->ny + (e->nc > 0 ? e->nc : 1) + e->nout);
-        void *buf = calloc(per_lane * (size_t)L, e->fast_f64 ? sizeof(double) : sizeof(float));
+        /* 64-byte aligned: every row of L lanes then starts a cache line (a vector split
+         * across two lines costs the lanes about a quarter of their speed) */
+        char *raw = calloc(per_lane * (size_t)L * (e->fast_f64 ? sizeof(double) : sizeof(float))
+                           + 64, 1);
+        void *buf = raw ? raw + (64 - (uintptr_t)raw % 64) % 64 : NULL;
         int status = -2;
         if (buf) {
             Py_BEGIN_ALLOW_THREADS
@@ -362,7 +369,7 @@ static PyObject *core_run_lanes(PyObject *self, PyObject *args) {
                                   bOUT.buf);
             Py_END_ALLOW_THREADS
         }
-        free(buf);
+        free(raw);
         work_free(&m);
         if (status == -2) PyErr_NoMemory();
         else if (status) PyErr_Format(PyExc_RuntimeError, "observer '%s': setup failed", name);

@@ -33,16 +33,18 @@ def _piece(m, start: int, length: int):
 
 @cache
 def drives(vehicle: str) -> tuple:
-    """Thirteen drives: ten of 1500 samples (shifted pieces of one drive: two groups of 4 and a
-    padded group of 2 in double, a group of 8 and a padded one of 2 in float), two of 1000
-    from another seed (a padded group) and one of 700 (alone: the scalar core)."""
+    """Fourteen drives: ten of 1500 samples (shifted pieces of one drive), three of 1000 from
+    another seed and one of 700. In double (L = 8) a full group of 1500 and a group of
+    1500, 1500, 1000, 1000, 1000 and 700 (padded, two empty lanes); in float (L = 16) one
+    group of all fourteen."""
     sc = next((s for s in SCENARIOS.values() if s.vehicle == vehicle), None)
     if sc is None:
         sc = modelgen.Scenario("lanes", vehicle, None, 72.0, 1000.0, 60.0, "C")
     first = dataclasses.replace(sc, length_m=60.0, seed=1).simulate()
     other = dataclasses.replace(sc, length_m=60.0, seed=2).simulate()
     pieces = [_piece(first, 97 * k, 1500) for k in range(10)]
-    return (*pieces, _piece(other, 0, 1000), _piece(other, 150, 1000), _piece(other, 300, 700))
+    return (*pieces, *(_piece(other, 150 * k, 1000) for k in range(3)),
+            _piece(other, 450, 700))
 
 
 @pytest.mark.parametrize("vehicle", VEHICLES)
@@ -71,10 +73,37 @@ def test_run_many_returns_views_and_keeps_the_order():
     obs = Observer("quarter_car", "sta", "implicit")
     many = obs.run_many([ms[-1], *ms[:3], ms[-2]])
     assert [len(e.time) for e in many] == [700, 1500, 1500, 1500, 1000]
-    assert many[0].states.base is None  # a lone drive: the scalar core
-    # the drives run in lanes are views into one block, not copies
-    assert many[1].states.base is not None and many[1].states.base is many[2].states.base
+    # one group (6200 samples fill 0.52 of 8 lanes of 1500): views into one block, no copies
+    blocks = {id(e.states.base) for e in many}
+    assert len(blocks) == 1 and many[0].states.base is not None
     assert many[1].u.base is many[3].zeta.base
+    for m, est in zip([ms[-1], *ms[:3], ms[-2]], many, strict=True):
+        np.testing.assert_array_equal(est.u, obs.run(m).u)
+
+
+def test_a_sparse_group_and_a_lone_drive_run_on_the_scalar_core():
+    ms = drives("quarter_car")
+    obs = Observer("quarter_car", "sta", "implicit")
+    short = _piece(ms[0], 0, 100)
+    # 1700 samples in 8 lanes of 1500: less than LANES_MIN_FILL, drive by drive
+    for group in ([ms[0], short, short], [ms[0]]):
+        for est, m in zip(obs.run_many(group), group, strict=True):
+            assert est.states.base is None
+            np.testing.assert_array_equal(est.states, obs.run(m).states)
+
+
+def test_a_drive_with_gaps_is_bridged_alone():
+    ms = list(drives("quarter_car")[:8])
+    channels = {k: v.copy() for k, v in ms[1].channels.items()}
+    for v in channels.values():
+        v[300:310] = np.nan  # a 10-sample dropout in every channel
+    ms[1] = dataclasses.replace(ms[1], channels=channels)
+    obs = Observer("quarter_car", "sta", "implicit")
+    many = obs.run_many(ms)
+    one = obs.run(ms[1])
+    np.testing.assert_array_equal(many[1].u, one.u)
+    assert "gaps" in many[1].metadata and many[1].states.base is None
+    assert many[0].states.base is many[2].states.base is not None
 
 
 def test_a_baked_variant_runs_drive_by_drive():

@@ -56,6 +56,7 @@ from modelgen.observers.policy import (
     check_measurements,
     initial_state,
 )
+from modelgen.runtime.aligned import aligned_empty
 from modelgen.runtime.core import compiled_linear_model, core_for
 from modelgen.world.measurement import Measurement
 
@@ -64,6 +65,11 @@ Progress = Callable[[int], object]
 #: Samples per call of the compiled core when a run reports progress (chunked runs are
 #: bit-identical to one call).
 PROGRESS_CHUNK = 200_000
+#: A lanes group runs in lanes when its drives fill at least this share of it (their samples
+#: over L times the longest), else drive by drive: a lane costs about half a scalar sample
+#: when every state and output is written (``modelgen bench speed``), so below half full the
+#: padding costs more than the lanes save.
+LANES_MIN_FILL = 0.5
 
 
 def variant_name(precision: str, baked: bool) -> str:
@@ -366,11 +372,14 @@ class Observer:
         """Estimate several drives at once with the core's SIMD lanes (one drive per lane).
 
         Each drive is prepared as :meth:`run` prepares it (its measured coordinates, its own
-        gain design unless the observer was built with ``dt`` and ``speed``, its start state);
-        drives of equal length then run together, ``info(...)['lanes']`` per call of the lanes
-        variant (a short last group is filled with copies that are dropped; a last group of
-        one runs alone). Every estimate equals :meth:`run` on its drive bit for bit. A variant
-        without lanes (baked) runs drive by drive.
+        gain design unless the observer was built with ``dt`` and ``speed``, its start state).
+        The drives, longest first, then run ``info(...)['lanes']`` at a time: a lanes group
+        is as long as its longest drive and a shorter drive's lane is padded with its last
+        sample after its end (the padding is computed and dropped; lanes do not mix). A group
+        whose drives would fill less than :data:`LANES_MIN_FILL` of it (one drive, or a long
+        drive among short ones) runs drive by drive on the scalar core, and so does a drive
+        with gaps (NaN in y: :meth:`run` bridges them). Every estimate equals :meth:`run` on
+        its drive bit for bit.
 
         Parameters
         ----------
@@ -383,61 +392,58 @@ class Observer:
         -------
         list of Estimate
             In the order given. The arrays of the drives run in lanes are strided views into
-            one block per length, in the lanes layout (no copy per drive).
+            one block per group, in the lanes layout (no copy per drive).
         """
         lanes = int(self.core.info(self.core_name).get("lanes") or 0)
         if not lanes:
             return [self.run(m, check=check) for m in measurements]
-        prepared = []
-        for m in measurements:
+        out: list[Estimate | None] = [None] * len(measurements)
+        prepared = {}
+        for i, m in enumerate(measurements):
             Y, sensors = self._measured(m)
-            if np.isnan(Y).any():
-                raise DataError(f"{m.metadata.get('source', 'a drive')} has gaps (NaN) in y: "
-                                "run_many runs whole drives in lanes; run it with run()")
+            if np.isnan(Y).any() or len(Y) == 0:
+                out[i] = self.run(m, check=check)
+                continue
             design = self._design_for(m, Y)
             p = self.parameter_vector(design["gains"], design["speed_mps"])
             dt = self._sample_time(m, design)
-            prepared.append((check_measurements(self.layout, Y), sensors, design, p, dt))
-        by_length: dict[int, list[int]] = {}
-        for i, (Y, *_) in enumerate(prepared):
-            by_length.setdefault(len(Y), []).append(i)
-        out: list[Estimate | None] = [None] * len(prepared)
-        for drives in by_length.values():
-            # a lone drive costs less alone than with L - 1 padding lanes
-            grouped = drives if len(drives) % lanes != 1 else drives[:-1]
-            for i in set(drives) - set(grouped):
-                Y, sensors, design, p, dt = prepared[i]
-                X, OUT = self.run_arrays(Y, p, dt)
+            prepared[i] = (check_measurements(self.layout, Y), sensors, design, p, dt)
+        order = sorted(prepared, key=lambda i: -len(prepared[i][0]))
+        for start in range(0, len(order), lanes):
+            group = order[start:start + lanes]
+            longest = len(prepared[group[0]][0])
+            filled = sum(len(prepared[i][0]) for i in group) / (longest * lanes)
+            if len(group) > 1 and filled >= LANES_MIN_FILL:
+                runs = self._run_lanes([prepared[i] for i in group], lanes)
+            else:
+                runs = [self.run_arrays(prepared[i][0], prepared[i][3], prepared[i][4])
+                        for i in group]
+            for i, (X, OUT) in zip(group, runs, strict=True):
+                _, sensors, design, _, _ = prepared[i]
                 out[i] = self._estimate(measurements[i], X, OUT, check, design, sensors)
-            if grouped:
-                views = self._run_lanes([prepared[i] for i in grouped], lanes)
-                for i, (X, OUT) in zip(grouped, views, strict=True):
-                    _, sensors, design, _, _ = prepared[i]
-                    out[i] = self._estimate(measurements[i], X, OUT, check, design, sensors)
         return out  # type: ignore[return-value]
 
     def _run_lanes(self, drives: list[tuple[Any, ...]], lanes: int
                    ) -> list[tuple[Array, Array]]:
-        """States and outputs of equal-length drives (Y, sensors, design, p, dt) by the lanes
-        variant: views (N, n_x) and (N, n_out) into one block in the lanes layout."""
-        groups = -(-len(drives) // lanes)
-        padded = drives + [drives[-1]] * (groups * lanes - len(drives))  # dropped afterwards
-        n, ny = padded[0][0].shape
-
-        def lanes_layout(rows: Array) -> Array:  # (G L, ...) -> (G, ..., L)
-            a = rows.reshape(groups, lanes, *rows.shape[1:])
-            return np.ascontiguousarray(np.moveaxis(a, 1, -1))
-
-        Y = lanes_layout(np.stack([d[0] for d in padded]))
-        x0 = lanes_layout(np.stack([self.initial_state(d[0][0]) for d in padded]))
+        """States and outputs of up to ``lanes`` drives (Y, sensors, design, p, dt), the
+        first the longest, by the lanes variant: views (N_i, n_x) and (N_i, n_out) into one
+        block in the lanes layout. Lanes past the drives repeat the last drive."""
+        n, ny = drives[0][0].shape
+        padded = drives + [drives[-1]] * (lanes - len(drives))  # dropped afterwards
+        Y = aligned_empty((1, n, ny, lanes))
+        for lane, d in enumerate(padded):
+            rows = len(d[0])
+            Y[0, :rows, :, lane] = d[0]
+            Y[0, rows:, :, lane] = d[0][-1]  # finite padding after the drive's end
+        x0 = np.ascontiguousarray(np.stack([self.initial_state(d[0][0]) for d in padded]).T)
         p = np.ascontiguousarray(np.stack([np.asarray(d[3], np.float64) for d in padded]))
         dt = np.array([[d[4]] for d in padded], dtype=np.float64)
         n_out = sum(len(names) for _, names in self.layout.outputs)
-        X = np.empty((groups, n, self.layout.nx, lanes))
-        OUT = np.empty((groups, n, n_out, lanes))
-        self.core.run_lanes(self.core_name, x0, Y, p, dt, X, OUT)
-        return [(X[k // lanes, :, :, k % lanes], OUT[k // lanes, :, :, k % lanes])
-                for k in range(len(drives))]
+        X = aligned_empty((1, n, self.layout.nx, lanes))
+        OUT = aligned_empty((1, n, n_out, lanes))
+        self.core.run_lanes(self.core_name, x0[None], Y, p, dt, X, OUT)
+        return [(X[0, :len(d[0]), :, k], OUT[0, :len(d[0]), :, k])
+                for k, d in enumerate(drives)]
 
     def _stream_causal(self, pieces: Iterable[Measurement], check: bool
                        ) -> Iterator[Estimate]:
