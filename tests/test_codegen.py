@@ -177,15 +177,41 @@ def test_registry_lists_every_target_once(rendered):
     ("full_car", "sta", "implicit", False), ("quarter_car", "hosm-model", "implicit", False),
     ("half_tractor", "smo1", "explicit", True), ("full_car_7dof", "hosm", "explicit", False),
 ])
-def test_setup_then_fast_equals_the_step_bit_for_bit(vehicle, method, scheme, baked):
+def test_setup_then_fast_is_the_step_with_reciprocals(vehicle, method, scheme, baked):
+    """fast(x, y, setup(p, dt)) is the step within an ulp per hoisted division; no division
+    by a value of c is left in fast (each became a multiplication by a reciprocal in c); the
+    composed step gives fast's bits."""
+    import casadi as ca
+
     from modelgen.codegen.observers.step import step_function
     from modelgen.estimation.observer import Observer
 
     model = load_model(vehicle)
     f = step_function(vehicle, method, scheme, model.parameter_vector() if baked else None)
     setup, fast = render.split_parametric(f)
+    step = render.composed_step(f)
     assert fast.name_in() == ["x", "y", "c"] and setup.name_in() == ["p", "dt"]
     assert fast.n_instructions() < f.n_instructions()
+    # every divisor of fast depends on x or y: trace which work slots hold c-only values
+    c_only: dict[int, bool] = {}
+    plain_divides = 0
+    for k in range(f.n_instructions()):
+        plain_divides += f.instruction_id(k) == ca.OP_DIV
+    divides = 0
+    for k in range(fast.n_instructions()):
+        op, i, o = fast.instruction_id(k), fast.instruction_input(k), fast.instruction_output(k)
+        if op == ca.OP_OUTPUT:
+            continue
+        if op == ca.OP_INPUT:
+            c_only[o[0]] = i[0] == 2
+        elif op == ca.OP_CONST:
+            c_only[o[0]] = True
+        else:
+            if op == ca.OP_DIV:
+                divides += 1
+                assert not c_only[i[1]], f"{f.name()}: instruction {k} divides by a constant"
+            c_only[o[0]] = all(c_only[j] for j in i)
+    assert divides < plain_divides
     ob = Observer(vehicle, method, scheme, baked=baked)
     p = ob.parameter_vector(ob.design(1e-3, 20.0)["gains"], 20.0)
     rng = np.random.default_rng(5)
@@ -195,8 +221,10 @@ def test_setup_then_fast_equals_the_step_bit_for_bit(vehicle, method, scheme, ba
         dt = rng.uniform(2e-4, 2e-3)
         whole = [np.array(v) for v in f(x, y, p, dt)]
         split = [np.array(v) for v in fast(x, y, setup(p, dt))]
-        for a, b in zip(whole, split, strict=True):
-            np.testing.assert_array_equal(a, b)
+        composed = [np.array(v) for v in step(x, y, p, dt)]
+        for a, b, c in zip(whole, split, composed, strict=True):
+            np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-14 * np.max(np.abs(a)))
+            np.testing.assert_array_equal(c, b)
 
 
 # ------------------------------------------------------------------ text transforms

@@ -17,15 +17,19 @@ Tolerances, with the figures measured when they were set (seed 1):
   NumPy compute the model matrices differently (CasADi's graph and symbolic inverse vs lambdified
   SymPy, numpy.linalg.inv and BLAS summation order), a few ulps apart.
 * Whole trajectories (``test_trajectory_equals_reference``): the observer's own error dynamics
-  carry those ulps along. 1e-12 for sta, implicit smo1 and hosm (measured at most 1.1e-13;
-  hosm's differentiator states are bit-identical and its outputs within 3e-15 because the
-  oracle takes cube roots with libm's pow as the C does: numpy's own cbrt differs in the last
-  bit, which the differentiator amplified to 4e-11). Explicit smo1: 1e-11 (measured 1.0e-12, on
-  the residual y - x1 over the tractor's first 3000 samples; the states agree to 5e-14: the
-  chattering error dynamics are neutrally stable, so x1's last-bit differences accumulate, and
-  the residual is about 1e-3 of x1). Explicit hosm-model: 1e-9 (measured 3e-11 to 7e-11, on the
-  tractor; the model drift f enters the differentiator, whose |sigma|^(1/3) terms amplify the
-  drift's ulps). Implicit hosm-model: the first 50 samples of each run only, at 1e-10
+  carry those ulps along. 1e-12 for implicit sta, implicit smo1 and hosm (measured at most
+  1.1e-13; hosm's differentiator states are bit-identical and its outputs within 3e-15
+  because the oracle takes cube roots with libm's pow as the C does, and multiplies by the
+  reciprocals 1 / (h k2) and 1 / h where the cores do: numpy's own cbrt differs in the last
+  bit, which the differentiator amplified to 4e-11, and so did w / (h k2)). Explicit smo1:
+  1e-11 (measured 1.0e-12, on the residual y - x1 over the tractor's first 3000 samples; the
+  states agree to 5e-14: the chattering error dynamics are neutrally stable, so x1's last-bit
+  differences accumulate, and the residual is about 1e-3 of x1). Explicit sta: 1e-11 for the
+  same reason (measured 1.07e-12, full_car_7dof's residual on random inputs, once the cores
+  multiply by reciprocals of the model's masses and tyre stiffnesses where the oracle applies
+  numpy's inverse of M). Explicit hosm-model: 1e-9 (measured 3e-11 to 7e-11, on the tractor;
+  the model drift f enters the differentiator, whose |sigma|^(1/3) terms amplify the drift's
+  ulps). Implicit hosm-model: the first 50 samples of each run only, at 1e-10
   (measured 1.1e-12). Beyond that the trajectories decorrelate completely (a difference of 2 in
   the normalized injection within about 1000 samples): its discrete map is locally expansive,
   and the core perturbed by ONE ulp in one state departs from itself the same way

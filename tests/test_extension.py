@@ -1,10 +1,10 @@
 """The compiled extension ``modelgen._core`` and the
 :class:`~modelgen.estimation.observer.Observer` over it.
 
-* The CasADi step function, evaluated by CasADi's own virtual machine (``mapaccum`` over the
-  samples), equals the compiled core BIT FOR BIT (measured: identical, every variant): the
-  generated C performs CasADi's operations in CasADi's order, and the extension's split of the
-  step into ``setup(p, dt)`` once and ``fast(x, y, c)`` per sample changes no operation.
+* The CasADi step function as the cores run it (``setup(p, dt)`` once, ``fast(x, y, c)`` per
+  sample: :func:`~modelgen.codegen.render.composed_step`), evaluated by CasADi's own virtual
+  machine (``mapaccum`` over the samples), equals the compiled core BIT FOR BIT (measured:
+  identical, every variant): the generated C performs CasADi's operations in CasADi's order.
 * Chunked runs continuing from ``X[-1]`` equal one long run bit for bit (f64, f32 and
   f64-baked).
 * float32 against float64, over a scenario (measured figures in the tests' docstrings).
@@ -94,9 +94,11 @@ def coordinates(measurements):
 # ------------------------------------------------------------------ CasADi VM vs compiled core
 @pytest.mark.parametrize(("vehicle", "method", "scheme"), CASES)
 def test_casadi_function_equals_core_bit_for_bit(vehicle, method, scheme, coordinates):
-    """``step_function`` mapped over 2000 scenario samples by CasADi == the core, both the f64
-    variant and the baked one (default parameters folded in by CasADi)."""
+    """``step_function``, split as the cores run it, mapped over 2000 scenario samples by
+    CasADi == the core, both the f64 variant and the baked one (default parameters folded in
+    by CasADi)."""
     from modelgen.codegen.observers.step import step_function
+    from modelgen.codegen.render import composed_step
 
     Y, dt, speed = coordinates[vehicle]
     Y = Y[:2000]
@@ -105,7 +107,7 @@ def test_casadi_function_equals_core_bit_for_bit(vehicle, method, scheme, coordi
         ob = observer(vehicle, method, scheme, variant)
         p = parameters(ob, dt, speed)
         baked = load_model(vehicle).parameter_vector() if ob.baked else None
-        f = step_function(vehicle, method, scheme, baked)
+        f = composed_step(step_function(vehicle, method, scheme, baked))
         x0 = ob.initial_state(Y[0])
         X_ca, OUT_ca = f.mapaccum("run", N)(x0, Y.T, np.tile(p[:, None], (1, N)),
                                             np.full((1, N), dt))

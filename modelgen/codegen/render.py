@@ -9,10 +9,11 @@ For every method x scheme three variants are written, each a ``.c`` and a ``.h``
 
 Each ``.c`` holds the step function ``step(x, y, p, dt) -> (x_next, out)`` and its split for
 runs at fixed p and dt: ``<step>_setup(p, dt) -> c``, every subexpression that depends on p and
-dt only (model matrices, M^-1, filter and tyre poles, gain powers), and
-``<step>_fast(x, y, c) -> (x_next, out)``, the rest; ``fast(x, y, setup(p, dt))`` performs the
-same operations as ``step`` and equals it bit for bit. The extension calls ``setup`` once per run
-and ``fast`` per sample.
+dt only (model matrices, M^-1, filter and tyre poles, gain powers) and the reciprocal of each
+such value the rest divides by, and ``<step>_fast(x, y, c) -> (x_next, out)``, the rest, which
+multiplies by those reciprocals (:mod:`modelgen.codegen.reciprocals`). ``step`` calls the two,
+so it equals ``fast(x, y, setup(p, dt))`` bit for bit. The extension calls ``setup`` once per
+run and ``fast`` per sample.
 
 Plus ``<vehicle>_model.c`` (the linear model's M, B, K, C, D, the static tyre loads and the
 geometry as functions of p, so the runtime needs no SymPy) and
@@ -36,6 +37,7 @@ from modelgen import __version__
 from modelgen.codegen.casadi_model import casadi_model
 from modelgen.codegen.emit_lanes import LaneSupportError, emit_lanes_body, lanes_wrapper
 from modelgen.codegen.observers.step import function_name, step_function
+from modelgen.codegen.reciprocals import hoist_reciprocals
 from modelgen.codegen.sources import PACKAGE_DIR, PINNED, inputs_hash
 from modelgen.codegen.truth import COMPILED_SUBSTEPS, truth_functions
 from modelgen.errors import SpecError
@@ -183,9 +185,11 @@ def split_parametric(f: object) -> tuple[object, object]:
     """Split a step function into ``setup(p, dt) -> c`` and ``fast(x, y, c) -> (x_next, out)``.
 
     ``c`` collects every subexpression of ``f`` that depends on p and dt only (CasADi's
-    ``extract_parametric``, trivial ones included so that ``fast`` reads no p or dt at all).
-    No operation is reordered or rewritten: ``fast(x, y, setup(p, dt))`` performs exactly the
-    operations of ``f(x, y, p, dt)`` and gives the same bits.
+    ``extract_parametric``, trivial ones included so that ``fast`` reads no p or dt at all),
+    then the reciprocal of each divisor of ``fast`` that is such a value: ``fast`` multiplies
+    where ``f`` divides by a run-time constant (:func:`~modelgen.codegen.reciprocals.
+    hoist_reciprocals`), and is otherwise ``f``'s operations in ``f``'s order. The pair is
+    what every compiled core runs; :func:`composed_step` is its single-function form.
 
     Parameters
     ----------
@@ -206,10 +210,28 @@ def split_parametric(f: object) -> tuple[object, object]:
     c = ca.vertcat(*symbols) if symbols else ca.SX(0, 1)
     values = ca.vertcat(*parametric) if parametric else ca.SX(0, 1)
     name = f.name()
+    plain = ca.Function(f"{name}_fast", [x, y, c], rest, {"cse": True})
+    inputs, rest, values = hoist_reciprocals(plain, values, 2)
     setup = ca.Function(f"{name}_setup", [p, dt], [values], ["p", "dt"], ["c"], {"cse": True})
-    fast = ca.Function(f"{name}_fast", [x, y, c], rest, ["x", "y", "c"], ["x_next", "out"],
+    fast = ca.Function(f"{name}_fast", inputs, rest, ["x", "y", "c"], ["x_next", "out"],
                        {"cse": True})
     return setup, fast
+
+
+def composed_step(f: object) -> object:
+    """``step(x, y, p, dt) = fast(x, y, setup(p, dt))`` of :func:`split_parametric` as one
+    CasADi (MX) function named as ``f``: the generated ``<symbol>`` C function, and CasADi's
+    own evaluation of exactly what the compiled cores compute."""
+    return _composition(f, *split_parametric(f))
+
+
+def _composition(f: object, setup: object, fast: object) -> object:
+    import casadi as ca
+
+    x, y, p, dt = (ca.MX.sym(n, f.sparsity_in(k)) for k, n in enumerate(("x", "y", "p", "dt")))
+    x_next, out = fast(x, y, setup(p, dt))
+    return ca.Function(f.name(), [x, y, p, dt], [x_next, out], ["x", "y", "p", "dt"],
+                       ["x_next", "out"])
 
 
 def _macro(name: str) -> str:
@@ -225,8 +247,8 @@ def _header(target: Target, layout: ObserverLayout, n_p: int, out_names: list[st
               " * y is the measurement at sample k; every output belongs to sample k.",
               f" * At fixed p and dt: c = {target.symbol}_setup(p, dt) once ({P}_NC values), then",
               f" * {target.symbol}_fast(x, y, c) -> (x_next, out) per sample ({fast_ops} "
-              "instructions),",
-              " * bit-identical to step. */"]
+              "instructions);",
+              " * step calls the two, bit-identical. */"]
     lines += [f"#define {P}_NX {layout.nx}", f"#define {P}_NY {layout.ny}",
               f"#define {P}_NP {n_p}", f"#define {P}_NOUT {len(out_names)}",
               f"#define {P}_NC {n_c}", f"#define {P}_NQ {len(layout.coordinates)}",
@@ -295,9 +317,10 @@ def _render_observer(model: VehicleModel, t: Target, out: VehicleFiles,
     baked = model.parameter_vector() if t.baked else None
     f = step_function(model, t.method, t.scheme, baked, name=t.symbol)
     setup, fast = split_parametric(f)
+    step = _composition(f, setup, fast)
     real = "float" if t.precision == "f32" else "double"
     cg = _codegen(t.stem, real)
-    for function in (f, setup, fast):
+    for function in (setup, fast, step):  # the step calls the pair: the same bits
         cg.add(function)  # type: ignore[attr-defined]
     body = inline_helpers(quiet_unused(cg.dump()))  # type: ignore[attr-defined]
     if t.precision == "f32":

@@ -40,7 +40,8 @@ from modelgen.observers.policy import initial_state
 Array = NDArray[np.float64]
 DT, SPEED, SAMPLES, NOISE = 1e-3, 20.0, 2000, 5e-5
 #: Tolerance of the compiled double variant against the oracle (default 1e-12).
-TRAJECTORY_RTOL = {("smo1", "explicit"): 1e-11, ("hosm-model", "explicit"): 1e-9,
+TRAJECTORY_RTOL = {("smo1", "explicit"): 1e-11, ("sta", "explicit"): 1e-11,
+                   ("hosm-model", "explicit"): 1e-9,
                    ("hosm-model", "implicit"): 1e-10}
 #: The tolerance is at least SPREAD_FACTOR times the oracle's own change when every y is
 #: nudged by ULP_NUDGE (relative, a few units in the last place).

@@ -221,10 +221,12 @@ def tyre_step(u_prev: Array, zeta: Array, a: Array, kt: Array) -> Array:
     """Exact ZOH solution of D u' + C u = zeta over one step, per wheel, (n_u,) m.
 
     u_k = a * u_{k-1} + (1 - a) * zeta_k / kt, with zeta_k held over (t_{k-1}, t_k] and a from
-    :func:`tyre_coefficient`. Arithmetic: ``a * u_prev + ((1 - a) * zeta) / kt``. Explicit
+    :func:`tyre_coefficient`. Arithmetic: ``a * u_prev + ((1 - a) * zeta) * (1 / kt)``, the
+    generated cores' (their per-sample step multiplies by reciprocals made once:
+    :mod:`modelgen.codegen.reciprocals`). Explicit
     Euler would be unstable here (ct / kt is about 0.5 ms; DESIGN.md section 6).
     """
-    return a * u_prev + ((1.0 - a) * zeta) / kt
+    return a * u_prev + ((1.0 - a) * zeta) * (1.0 / kt)
 
 
 # ------------------------------------------------------------------ implicit HOSM projection
@@ -242,7 +244,9 @@ def hosm_projection(w: Array, dt: float, L: Array, k0: float, k1: float, k2: flo
     * else s = sign(w) and sigma = s h rho^3 where rho = |sigma|^(1/3) / (dt L^(1/3)) is the
       positive root of the monotone cubic P(rho) = rho^3 + k0 rho^2 + k1 rho + (k2 - W).
 
-    Both cases use s = sat(w / hk2). The root is found by exactly
+    Both cases use s = sat(w / hk2). Arithmetic, the generated cores' (a division by a
+    run-time constant is a multiplication by its reciprocal there): ``w * (1 / hk2)`` and
+    ``|w| * (1 / h)``. The root is found by exactly
     :data:`~modelgen.observers.methods.HOSM_NEWTON_ITERATIONS` Newton iterations
     rho <- rho - P(rho) / P'(rho) (Horner: P = ((rho + k0) rho + k1) rho + c,
     P' = (3 rho + 2 k0) rho + k1) from rho0 = cbrt(W). rho0 bounds the root from above
@@ -270,8 +274,8 @@ def hosm_projection(w: Array, dt: float, L: Array, k0: float, k1: float, k2: flo
     """
     h = dt * dt * dt * L
     hk2 = h * k2
-    s = sat(w / hk2)
-    W = np.abs(w) / h
+    s = sat(w * (1.0 / hk2))
+    W = np.abs(w) * (1.0 / h)
     c = np.minimum(k2 - W, 0.0)
     rho = cbrt(W)
     for _ in range(HOSM_NEWTON_ITERATIONS):
