@@ -79,3 +79,28 @@ def test_divider_floor_is_measured():
     ops = {"divides": 28, "sqrt": 8, "pow": 0}
     assert speed._floor_ns(ops, 8, "f64") == pytest.approx(
         (28 * floor["vector_divide_ns"] + 8 * floor["vector_sqrt_ns"]) / 4)
+
+
+def test_the_memory_floor_is_the_bytes_written_at_the_write_bandwidth():
+    bandwidth = speed.write_bandwidth()
+    assert 1e8 < bandwidth < 1e12  # bytes per second: 0.1 to 1000 GB/s
+    info = {"nx": 28, "nout": 48}
+    assert speed._memory_floor_ns(info) == pytest.approx(76 * 8 / bandwidth * 1e9)
+
+
+def test_a_baseline_revision_is_read_from_the_checkout(tmp_path):
+    from modelgen.errors import SpecError
+    from modelgen.estimation.observer import Observer
+
+    checkout = Path(__file__).resolve().parents[1]
+    if not (checkout / ".git").exists() or shutil.which("git") is None:
+        pytest.skip("needs the git checkout the tests run from")
+    symbol = "mg_quarter_car_sta_implicit"
+    source, nc = speed.baseline_source("HEAD", "quarter_car", symbol, tmp_path)
+    assert source.read_text() == (checkout / "generated" / "quarter_car" /
+                                  source.name).read_text()
+    obs = Observer("quarter_car", "sta", "implicit")
+    assert nc == obs.core.info(obs.core_name)["nc"]
+    with pytest.raises(SpecError, match="--baseline no-such-rev: cannot read "
+                                        "generated/quarter_car/quarter_car_sta_implicit.c"):
+        speed.baseline_source("no-such-rev", "quarter_car", symbol, tmp_path)

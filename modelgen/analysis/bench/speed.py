@@ -9,12 +9,20 @@ running the same generated step function over the same samples are timed, each t
 ``extension_lanes``  ``modelgen._core.run_lanes`` over L drives of N / L samples (shifted copies
                      of the samples), ns per sample-lane, every state and output written: the
                      SIMD lanes variant a fleet batch runs (``Observer.run_many``).
+``extension_run_cached``, ``extension_lanes_cached``
+                     the same two over :data:`CACHED_SAMPLES` samples per drive, repeated, so
+                     that every state and output stays in the cache: the arithmetic alone (the
+                     streaming figures above are capped by the memory's write bandwidth once
+                     the lanes write 608 bytes per sample-lane).
 ``c_loop``           a plain C loop (``benchmarks/c_loop.c``) over the same generated file,
                      compiled now with the extension's flags (Python's CFLAGS and CCSHARED, then
                      cext/flags.txt) and timed inside C: the floor.
 ``c_loop_legacy``    the same C loop over the file as the generator wrote it before its helpers
                      were inlined (exported ``casadi_fmax/fmin/sq/fabs/sign`` functions, libm
                      fmin/fmax): the baseline of the inlining.
+``c_loop_baseline``  with ``--baseline REV``: the same C loop over the observer's generated file
+                     at git revision REV of the checkout (its own setup and fast), e.g. the
+                     commit before a change to the generator: what the change gained.
 ``casadi_vm``        the CasADi Function's ``mapaccum`` over the samples, in CasADi's virtual
                      machine (inputs converted to DM before timing).
 ``numpy_oracle``  the NumPy oracle's step (:mod:`modelgen.observers.oracle`), one Python call
@@ -23,7 +31,10 @@ running the same generated step function over the same samples are timed, each t
 
 The samples are the vehicle's benchmark scenario's measured coordinates (lcpc-plates for the
 cars, simulated over 200 m, then mirrored end to end up to N samples so the signal stays
-continuous). Ratios are reported against the goals:
+continuous). Per observer also: the lanes' two floors, ``floor_ns`` (their divides and square
+roots at the measured throughput of 32-byte vector divides and roots) and ``memory_floor_ns``
+(the bytes written per sample-lane at the measured write bandwidth). Ratios are reported
+against the goals:
 the batch run within 1.2x of the C loop, at least 40x faster than CasADi's VM and 500x faster
 than the oracle, and about 150 ns or less per full-car sample. Timings are measured, never
 asserted: compare ratios from one run on one machine.
@@ -51,6 +62,9 @@ C_LOOP = next((p for p in (ROOT / "benchmarks" / "c_loop.c",
                            Path(__file__).resolve().parents[2] / "_cext" / "c_loop.c")
                if p.is_file()), ROOT / "benchmarks" / "c_loop.c")
 GENERATED = ROOT / "generated"
+#: Samples per drive of the in-cache timings: the states and outputs of L = 8 full-car
+#: drives (1.2 MB) stay in the last-level cache and the Python call is 2-3 % of the time.
+CACHED_SAMPLES = 256
 GOALS = {"extension_vs_c_loop_max": 1.2, "casadi_vm_vs_extension_min": 40.0,
          "numpy_oracle_vs_extension_min": 500.0, "extension_ns_full_car_max": 150.0}
 
@@ -72,6 +86,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--repeat", type=int, default=5, help="best of this many (default 5)")
     parser.add_argument("--precision", choices=("f64", "f32"), default="f64",
                         help="the double (default) or float variants")
+    parser.add_argument("--baseline", metavar="REV",
+                        help="also time the C loop over the generated files of this git "
+                             "revision of the checkout (c_loop_baseline)")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
     parser.set_defaults(func=run)
 
@@ -90,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
         if getattr(args, flag) < 1:
             raise SpecError(f"--{flag.replace('_', '-')} must be >= 1")
     results = measure(args.vehicle, observers, args.samples, args.vm_samples,
-                      args.oracle_samples, args.repeat, args.precision)
+                      args.oracle_samples, args.repeat, args.precision, args.baseline)
     print(json.dumps(results, indent=2) if args.json else table(results))
     return 0
 
@@ -159,6 +176,39 @@ _LEGACY_HELPERS = {
     "casadi_fabs": "casadi_real casadi_fabs(casadi_real x) { return fabs(x); }",
     "casadi_sign": "casadi_real casadi_sign(casadi_real x) { return x<0 ? -1 : x>0 ? 1 : x;}",
 }
+
+
+def baseline_source(rev: str, vehicle: str, symbol: str, workdir: Path) -> tuple[Path, int]:
+    """An observer's generated ``.c`` and ``.h`` at git revision ``rev`` of the checkout,
+    written to ``workdir``, and its number of setup values (the header's ``_NC``).
+
+    Raises
+    ------
+    SpecError
+        When there is no git checkout or the revision has no such file.
+    """
+    import re
+
+    from modelgen.errors import SpecError
+
+    stem = symbol.removeprefix("mg_")
+    out = workdir / f"{stem}.c"
+    for suffix in (".c", ".h"):
+        name = f"generated/{vehicle}/{stem}{suffix}"
+        try:
+            done = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:{name}"],
+                                  check=True, capture_output=True, text=True)
+        except (OSError, subprocess.CalledProcessError) as exc:
+            detail = getattr(exc, "stderr", "") or str(exc)
+            raise SpecError(f"--baseline {rev}: cannot read {name} from the checkout at "
+                            f"{ROOT} ({detail.strip()}); give a revision of this git "
+                            "checkout that has the file") from None
+        (workdir / f"{stem}{suffix}").write_text(done.stdout, encoding="utf-8")
+    header = (workdir / f"{stem}.h").read_text(encoding="utf-8")
+    found = re.search(rf"#define {symbol.upper()}_NC (\d+)", header)
+    if found is None:
+        raise SpecError(f"--baseline {rev}: {stem}.h defines no {symbol.upper()}_NC")
+    return out, int(found.group(1))
 
 
 def legacy_source(source: Path, workdir: Path) -> Path:
@@ -246,7 +296,8 @@ def _best(fn, repeat: int) -> float:
 
 
 def measure(vehicle: str, observers: list[str], n: int, n_vm: int, n_ref: int,
-            repeat: int, precision: str = "f64") -> dict[str, Any]:
+            repeat: int, precision: str = "f64", baseline: str | None = None
+            ) -> dict[str, Any]:
     """Every timing of every observer, ns per sample, with the ratios and the goals.
 
     Parameters
@@ -260,6 +311,8 @@ def measure(vehicle: str, observers: list[str], n: int, n_vm: int, n_ref: int,
         Each timing is the best of this many runs.
     precision : {"f64", "f32"}
         The variants timed (the CasADi VM and the oracle compute in double either way).
+    baseline : str, optional
+        A git revision of the checkout: its generated files are timed too (c_loop_baseline).
 
     Returns
     -------
@@ -276,14 +329,15 @@ def measure(vehicle: str, observers: list[str], n: int, n_vm: int, n_ref: int,
             method, _, scheme = name.partition("/")
             results["observers"][name] = measure_observer(
                 vehicle, method, scheme, Y, dt, speed, (n, n_vm, n_ref), repeat, Path(tmp),
-                precision)
+                precision, baseline)
     return results
 
 
 def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: float,
                      speed: float, counts: tuple[int, int, int], repeat: int,
-                     workdir: Path, precision: str = "f64") -> dict[str, Any]:
-    """The five timings of one observer (ns per sample), its ratios and operation counts."""
+                     workdir: Path, precision: str = "f64", baseline: str | None = None
+                     ) -> dict[str, Any]:
+    """The timings of one observer (ns per sample), its ratios and operation counts."""
     from modelgen.codegen.observers.step import step_function, vm_runner
     from modelgen.estimation.observer import Observer
     from modelgen.model.vehicle import load_model
@@ -298,7 +352,10 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
     x0 = ob.initial_state(Yn[0])
     X, OUT = np.empty((n, info["nx"])), np.empty((n, info["nout"]))
     ns: dict[str, float | None] = {"extension_run": np.inf, "c_loop": None,
-                                   "c_loop_legacy": None, "extension_lanes": None}
+                                   "c_loop_legacy": None, "c_loop_baseline": None,
+                                   "extension_lanes": None,
+                                   "extension_run_cached": None,
+                                   "extension_lanes_cached": None}
     f = step_function(vehicle, method, scheme)
     single = precision == "f32"
     symbol = f.name() + ("_f32" if single else "")
@@ -313,6 +370,13 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
         real = np.float32 if single else np.float64
         Xc, OUTc = np.zeros(X.shape, real), np.zeros(OUT.shape, real)
         ns["c_loop"] = ns["c_loop_legacy"] = np.inf
+        if baseline is not None:
+            base_dir = workdir / "baseline"
+            base_dir.mkdir(exist_ok=True)
+            base_src, base_nc = baseline_source(baseline, vehicle, symbol, base_dir)
+            base = c_loop_library(symbol, base_src, base_dir, single=single)
+            Xb, OUTb = np.zeros(X.shape, real), np.zeros(OUT.shape, real)
+            ns["c_loop_baseline"] = np.inf
     X.fill(0.0)  # touch every page before timing
     OUT.fill(0.0)
     # The batch run and the C loop alternate, so that both see the same machine state.
@@ -324,11 +388,16 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
                                time_c_loop(lib, x0, Yn, p, dt, Xc, OUTc, info["nc"], 1))
             ns["c_loop_legacy"] = min(ns["c_loop_legacy"], time_c_loop(
                 legacy, x0, Yn, p, dt, Xc, OUTc, info["nc"], 1))
+            if baseline is not None:
+                ns["c_loop_baseline"] = min(ns["c_loop_baseline"], time_c_loop(
+                    base, x0, Yn, p, dt, Xb, OUTb, base_nc, 1))
     if lib is not None and not (np.array_equal(Xc, X) and np.array_equal(OUTc, OUT)):
         raise RuntimeError(f"{ob.core_name}: the C loop and the extension disagree")
     lanes = info.get("lanes", 0)
     if lanes:
-        ns["extension_lanes"] = _time_lanes(ob, info, Yn, p, dt, X, OUT, repeat)
+        ns["extension_lanes"] = _time_lanes(ob, info, Yn, p, dt, repeat)
+        ns["extension_run_cached"], ns["extension_lanes_cached"] = _time_cached(
+            ob, info, Yn, p, dt, repeat)
 
     Yv = Y[:n_vm]
     ns["casadi_vm"] = _best(vm_runner(f, ob.initial_state(Yv[0]), Yv, p, dt), repeat) / n_vm * 1e9
@@ -356,7 +425,12 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
     ratios = {"extension_vs_c_loop": ext / ns["c_loop"] if ns["c_loop"] else None,
               "c_loop_legacy_vs_c_loop": (ns["c_loop_legacy"] / ns["c_loop"]
                                           if ns["c_loop"] else None),
+              "c_loop_baseline_vs_c_loop": (ns["c_loop_baseline"] / ns["c_loop"]
+                                            if ns["c_loop"] and ns["c_loop_baseline"]
+                                            else None),
               "extension_vs_lanes": ext / ns["extension_lanes"] if lanes else None,
+              "extension_vs_lanes_cached": (ns["extension_run_cached"]
+                                            / ns["extension_lanes_cached"] if lanes else None),
               "casadi_vm_vs_extension": ns["casadi_vm"] / ext,
               "numpy_oracle_vs_extension": ns["numpy_oracle"] / ext,
               "python_step_vs_extension": ns["python_step"] / ext}
@@ -365,34 +439,99 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
             "ops_per_fast_step": fast_ops, "setup_values": n_c,
             "lanes": {"L": lanes, "isa": info.get("lanes_isa"), "ops_per_sample_lane": lane_ops,
                       "floor_ns": _floor_ns(lane_ops, lanes, precision, info.get("lanes_isa")),
+                      "memory_floor_ns": _memory_floor_ns(info) if lanes else None,
+                      "write_bandwidth_gb_s": write_bandwidth() / 1e9,
                       "divider": divider_probe(precision, info.get("lanes_isa"))}}
 
 
-def _time_lanes(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt: float,
-                X: np.ndarray, OUT: np.ndarray, repeat: int) -> float:
-    """Best of ``repeat`` run_lanes over L drives of len(Y) // L samples (shifted copies of Y,
-    in the lanes layout), ns per sample-lane; lane 0 (the first rows of Y) must equal the
-    scalar run's bits."""
-    lanes = info["lanes"]
-    n = len(Y) // lanes
-    shift = max(1, n // lanes)
-    drives = np.stack([np.roll(Y[:n], -k * shift, axis=0) for k in range(lanes)])
-    Yl = np.ascontiguousarray(np.moveaxis(drives, 0, -1))[None]  # (1, n, ny, L)
+def _lanes_block(ob: Any, info: dict[str, Any], drives: list[np.ndarray], p: np.ndarray,
+                 dt: float) -> tuple[np.ndarray, ...]:
+    """run_lanes' arguments for L drives of equal length: Y, X and OUT 64-byte aligned (as
+    ``Observer.run_many`` allocates them), in the lanes layout."""
+    from modelgen.runtime.aligned import aligned_empty
+
+    lanes, n = info["lanes"], len(drives[0])
+    Yl = aligned_empty((1, n, info["ny"], lanes))
+    Yl[0] = np.moveaxis(np.stack(drives), 0, -1)
     x0 = np.ascontiguousarray(np.stack([ob.initial_state(d[0]) for d in drives]).T)[None]
     P = np.tile(np.asarray(p, dtype=np.float64), (lanes, 1))
     DT = np.full((lanes, 1), float(dt))
-    Xl = X[:lanes * n].reshape(1, n, X.shape[1], lanes)
-    OUTl = OUT[:lanes * n].reshape(1, n, OUT.shape[1], lanes)
+    Xl, OUTl = aligned_empty((1, n, info["nx"], lanes)), aligned_empty((1, n, info["nout"], lanes))
+    Xl.fill(0.0)  # touch every page before timing
+    OUTl.fill(0.0)
+    return x0, Yl, P, DT, Xl, OUTl
+
+
+def _time_lanes(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt: float,
+                repeat: int) -> float:
+    """Best of ``repeat`` run_lanes over L drives of len(Y) // L samples (shifted copies of Y),
+    ns per sample-lane; lane 0 (the first rows of Y) must equal the scalar run's bits."""
+    lanes = info["lanes"]
+    n = len(Y) // lanes
+    shift = max(1, n // lanes)
+    drives = [np.roll(Y[:n], -k * shift, axis=0) for k in range(lanes)]
+    x0, Yl, P, DT, Xl, OUTl = _lanes_block(ob, info, drives, p, dt)
     best = np.inf
     for _ in range(repeat):
         best = min(best, _best(lambda: ob.core.run_lanes(ob.core_name, x0, Yl, P, DT, Xl, OUTl),
                                1))
-    Xs, OUTs = np.empty((n, X.shape[1])), np.empty((n, OUT.shape[1]))
+    Xs, OUTs = np.empty((n, info["nx"])), np.empty((n, info["nout"]))
     ob.core.run(ob.core_name, x0[0, :, 0].copy(), np.ascontiguousarray(drives[0]), p, dt, Xs,
                 OUTs)
     if not (np.array_equal(Xs, Xl[0, :, :, 0]) and np.array_equal(OUTs, OUTl[0, :, :, 0])):
         raise RuntimeError(f"{ob.core_name}: the lanes and the scalar core disagree")
     return best / (lanes * n) * 1e9
+
+
+def _time_cached(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt: float,
+                 repeat: int) -> tuple[float, float]:
+    """ns per sample of the scalar run and per sample-lane of the lanes over L drives of
+    :data:`CACHED_SAMPLES` samples (consecutive pieces of Y), each call repeated until about
+    4e5 samples are done: states and outputs stay in the cache."""
+    lanes, n = info["lanes"], CACHED_SAMPLES
+    drives = [np.ascontiguousarray(Y[k * n:(k + 1) * n]) for k in range(lanes)]
+    x0, Yl, P, DT, Xl, OUTl = _lanes_block(ob, info, drives, p, dt)
+    starts = [x0[0, :, k].copy() for k in range(lanes)]
+    X, OUT = np.zeros((n, info["nx"])), np.zeros((n, info["nout"]))
+    calls = max(1, 400_000 // (n * lanes))
+    run, run_lanes, name = ob.core.run, ob.core.run_lanes, ob.core_name
+
+    def scalar() -> None:
+        for _ in range(calls):
+            for k in range(lanes):
+                run(name, starts[k], drives[k], p, dt, X, OUT)
+
+    def lanes_calls() -> None:
+        for _ in range(calls):
+            run_lanes(name, x0, Yl, P, DT, Xl, OUTl)
+
+    per = calls * lanes * n / 1e9
+    best_scalar = best_lanes = np.inf
+    for _ in range(repeat):  # alternating, as the streaming figures
+        best_scalar = min(best_scalar, _best(scalar, 1) / per)
+        best_lanes = min(best_lanes, _best(lanes_calls, 1) / per)
+    return best_scalar, best_lanes
+
+
+def _memory_floor_ns(info: dict[str, Any]) -> float:
+    """ns per sample-lane to write one sample's states and outputs at :func:`write_bandwidth`
+    (the lanes stream X and OUT out: (nx + nout) values per sample-lane)."""
+    size = 8  # the host arrays are float64 for either precision
+    return (info["nx"] + info["nout"]) * size / write_bandwidth() * 1e9
+
+
+@functools.cache
+def write_bandwidth() -> float:
+    """Bytes per second one core writes to memory: the best of 5 fills of a 256 MB array
+    (far beyond any cache)."""
+    a = np.empty(32 * 2 ** 20)
+    a.fill(1.0)  # fault the pages in first
+    best = np.inf
+    for k in range(5):
+        t = time.perf_counter()
+        a.fill(float(k))
+        best = min(best, time.perf_counter() - t)
+    return a.nbytes / best
 
 
 #: Throughput probe of the divider, the floor of the observers' steps: independent vector
@@ -416,15 +555,20 @@ ATTR static double divides(long n) {
     v s = x0 + x1 + x2 + x3 + x4 + x5 + x6 + x7;
     return s[0] == 12345.0 ? -1.0 : t / (8.0 * n);
 }
+#ifdef VSQRT
+#define ROOT(r, a) r = VSQRT(a)  /* the instruction the lanes' sqrt loops compile to */
+#else
+#define ROOT(r, a) for (int l = 0; l < (int)(32 / sizeof(REAL)); ++l) r[l] = SQRT(a[l])
+#endif
 ATTR static double roots(long n) {
-    v x0 = {0}, x1, x2, x3;
-    for (int l = 0; l < (int)(32 / sizeof(REAL)); ++l) x0[l] = 2.0 + l;
-    x1 = x0 + 1; x2 = x0 + 2; x3 = x0 + 3;
+    v one = {0}, x0, x1, x2, x3, r0, r1, r2, r3;
+    one += 1;
+    x0 = one + 1; x1 = one + 2; x2 = one + 3; x3 = one + 4;
     double t = now();
-    for (long i = 0; i < n; ++i)
-        for (int l = 0; l < (int)(32 / sizeof(REAL)); ++l) {
-            x0[l] = SQRT(x0[l] + 2); x1[l] = SQRT(x1[l] + 2);
-            x2[l] = SQRT(x2[l] + 2); x3[l] = SQRT(x3[l] + 2); }
+    for (long i = 0; i < n; ++i) {
+        ROOT(r0, x0); ROOT(r1, x1); ROOT(r2, x2); ROOT(r3, x3);
+        x0 = r0 + 2; x1 = r1 + 2; x2 = r2 + 2; x3 = r3 + 2;
+    }
     t = now() - t;
     v s = x0 + x1 + x2 + x3;
     return s[0] == 12345.0 ? -1.0 : t / (4.0 * n);
@@ -458,6 +602,8 @@ def divider_probe(precision: str, isa: str | None) -> dict[str, float] | None:
     defines = [f"-DREAL={'float' if single else 'double'}",
                f"-DSQRT={'sqrtf' if single else 'sqrt'}", f"-DPOW={'powf' if single else 'pow'}",
                "-DATTR=__attribute__((target(\"avx2\")))" if isa == "avx2" else "-DATTR="]
+    if isa == "avx2":  # GCC and Clang name AVX's vector square roots so
+        defines.append(f"-DVSQRT=__builtin_ia32_sqrtp{'s' if single else 'd'}256")
     with tempfile.TemporaryDirectory(prefix="modelgen-probe-") as tmp:
         src, lib = Path(tmp) / "probe.c", Path(tmp) / "libprobe.so"
         src.write_text(_DIVIDER_PROBE, encoding="utf-8")
@@ -504,11 +650,16 @@ def _split_counts(f: Any) -> tuple[int, int, dict[str, int]]:
 
 def table(results: dict[str, Any]) -> str:
     """The results as an aligned text table, with the goals below."""
-    cols = ("extension_run", "extension_lanes", "c_loop", "c_loop_legacy", "casadi_vm",
-            "numpy_oracle", "python_step")
-    head = (f"{'observer':20s}" + "".join(f"{c:>16s}" for c in cols)
-            + f"{'ops':>7s}{'ext/C':>8s}{'legacy/C':>9s}{'ext/lanes':>10s}{'VM/ext':>8s}"
-            f"{'oracle/ext':>11s}")
+    with_base = any(r["ns_per_sample"].get("c_loop_baseline")
+                    for r in results["observers"].values())
+    cols = ("extension_run", "extension_lanes", "extension_run_cached",
+            "extension_lanes_cached", "c_loop", "c_loop_legacy",
+            *(("c_loop_baseline",) if with_base else ()), "casadi_vm", "numpy_oracle",
+            "python_step")
+    head = (f"{'observer':20s}" + "".join(f"{c.replace('extension_', 'ext_'):>16s}"
+                                          for c in cols)
+            + f"{'ops':>7s}{'ext/C':>8s}{'legacy/C':>9s}{'ext/lanes':>10s}{'cached':>8s}"
+            f"{'floor':>7s}{'memory':>7s}{'VM/ext':>8s}{'oracle/ext':>11s}")
     lines = [f"modelgen bench speed: {results['vehicle']}, ns per sample "
              f"({results['samples']} samples; VM {results['vm_samples']}, oracle "
              f"{results['oracle_samples']}; best of {results['repeat']})", head]
@@ -519,17 +670,24 @@ def table(results: dict[str, Any]) -> str:
         c_ratio = f"{q['extension_vs_c_loop']:8.2f}" if q["extension_vs_c_loop"] else \
             f"{'n/a':>8s}"
         legacy = q.get("c_loop_legacy_vs_c_loop")
-        lanes = q.get("extension_vs_lanes")
+        lanes, cached = q.get("extension_vs_lanes"), q.get("extension_vs_lanes_cached")
+        floor, memory = r["lanes"].get("floor_ns"), r["lanes"].get("memory_floor_ns")
         lines.append(f"{name:20s}{cells}{r['ops_per_step']:7d}{c_ratio}"
                      + (f"{legacy:9.2f}" if legacy else f"{'n/a':>9s}")
                      + (f"{lanes:10.2f}" if lanes else f"{'n/a':>10s}")
+                     + (f"{cached:8.2f}" if cached else f"{'n/a':>8s}")
+                     + (f"{floor:7.1f}" if floor else f"{'n/a':>7s}")
+                     + (f"{memory:7.1f}" if memory else f"{'n/a':>7s}")
                      + f"{q['casadi_vm_vs_extension']:8.0f}"
                      f"{q['numpy_oracle_vs_extension']:11.0f}")
     first = next(iter(results["observers"].values()), {}).get("lanes", {})
     if first.get("L"):
         lines.append(f"lanes: L = {first['L']} per call ({results.get('precision', 'f64')}), "
                      f"{first['isa']}; "
-                     "extension_lanes in ns per sample-lane, every state and output written")
+                     "ext_lanes in ns per sample-lane, every state and output written "
+                     f"(_cached: {CACHED_SAMPLES} samples per drive, in cache); floor: the "
+                     "lanes' divides and roots, memory: their writes at "
+                     f"{first.get('write_bandwidth_gb_s', 0.0):.1f} GB/s (ns per sample-lane)")
     g = results["goals"]
     lines.append(f"goals: ext/C <= {g['extension_vs_c_loop_max']}, VM/ext >= "
                  f"{g['casadi_vm_vs_extension_min']:.0f}, oracle/ext >= "
