@@ -11,6 +11,7 @@
 #ifndef MG_LANES_LOOP_H
 #define MG_LANES_LOOP_H
 
+#include "mg_convert.h"
 #include "mg_registry.h"
 
 /* Needs work_t and Py_ssize_t: included by modelgen_core.c after work_alloc. */
@@ -37,42 +38,6 @@ static const char *mg_lanes_isa(const mg_entry *e) {
 }
 
 static int mg_lanes_of(const mg_entry *e) { return e->fast_f64 ? MG_LANES_F64 : MG_LANES_F32; }
-
-/* The float run's conversions, rows of MG_LANES_F32 values: the inner trip count is a
- * compile-time constant, so the compiler converts whole vectors (cvtps2pd, cvtpd2ps: the
- * scalar casts' IEEE results, so the lanes stay bit-equal to the scalar float run); an AVX2
- * copy next to the baseline, chosen with the lanes function. (Element by element, the
- * conversions cost more than the float step itself.) */
-#if (defined(__GNUC__) || defined(__clang__)) && (defined(__x86_64__) || defined(__i386__))
-#define MG_CONVERSIONS(suffix, attr) \
-    attr static void mg_narrow_##suffix(float *restrict dst, const double *restrict src, \
-                                        Py_ssize_t rows) { \
-        for (Py_ssize_t j = 0; j < rows; ++j) \
-            for (int l = 0; l < MG_LANES_F32; ++l) \
-                dst[j * MG_LANES_F32 + l] = (float)src[j * MG_LANES_F32 + l]; \
-    } \
-    attr static void mg_widen_##suffix(double *restrict dst, const float *restrict src, \
-                                       Py_ssize_t rows) { \
-        for (Py_ssize_t j = 0; j < rows; ++j) \
-            for (int l = 0; l < MG_LANES_F32; ++l) \
-                dst[j * MG_LANES_F32 + l] = (double)src[j * MG_LANES_F32 + l]; \
-    }
-MG_CONVERSIONS(base, )
-MG_CONVERSIONS(avx2, __attribute__((target("avx2"))))
-#else
-#define MG_CONVERSIONS(suffix, attr) \
-    static void mg_narrow_##suffix(float *restrict dst, const double *restrict src, \
-                                   Py_ssize_t rows) { \
-        for (Py_ssize_t i = 0; i < rows * MG_LANES_F32; ++i) dst[i] = (float)src[i]; \
-    } \
-    static void mg_widen_##suffix(double *restrict dst, const float *restrict src, \
-                                  Py_ssize_t rows) { \
-        for (Py_ssize_t i = 0; i < rows * MG_LANES_F32; ++i) dst[i] = (double)src[i]; \
-    }
-MG_CONVERSIONS(base, )
-#define mg_narrow_avx2 mg_narrow_base
-#define mg_widen_avx2 mg_widen_base
-#endif
 
 /* Run G groups of L drives, every array in the lanes layout (element j of lane l of a row at
  * [j * L + l]): x0 (G, nx, L), Y (G, N, ny, L), p (G L, np), dt (G L); X (G, N, nx, L),
@@ -117,16 +82,14 @@ static int mg_lanes_run(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G, P
                 if (e->setup_f32(m->argf, m->resf, m->iw, m->wf, 0)) return -1;
                 for (int j = 0; j < nc; ++j) c[j * L + l] = cf[j];
             }
-            void (*narrow)(float *, const double *, Py_ssize_t) =
-                avx2 ? mg_narrow_avx2 : mg_narrow_base;
-            void (*widen)(double *, const float *, Py_ssize_t) =
-                avx2 ? mg_widen_avx2 : mg_widen_base;
-            narrow(xa, xg, nx);
+            mg_narrow_f narrow = avx2 ? mg_narrow_avx2 : mg_narrow_base;
+            mg_widen_f widen = avx2 ? mg_widen_avx2 : mg_widen_base;
+            narrow(xa, xg, sx);
             for (Py_ssize_t k = 0; k < N; ++k) {
-                narrow(y, Yg + k * sy, ny);
+                narrow(y, Yg + k * sy, sy);
                 f32(xa, y, c, xb, out);
-                widen(Xg + k * sx, xb, nx);
-                widen(Og + k * so, out, nout);
+                widen(Xg + k * sx, xb, sx);
+                widen(Og + k * so, out, so);
                 float *t = xa; xa = xb; xb = t;
             }
         }

@@ -17,6 +17,7 @@
 #include <string.h>
 #include <stdint.h>
 
+#include "mg_convert.h"
 #include "mg_registry.h"
 
 static const mg_entry *find_entry(const char *name) {
@@ -186,18 +187,22 @@ static Py_ssize_t run_loop(const mg_entry *e, work_t *m, const double *x0, const
     }
     float *xf = m->buf, *xn = xf + nx, *yf = xn + nx, *pf = yf + ny, *dtf = pf + np;
     float *of = dtf + 1, *cf = of + nout;
-    for (int i = 0; i < nx; ++i) xf[i] = (float)x0[i];
-    for (int i = 0; i < np; ++i) pf[i] = (float)p[i];
+    const int avx2 = mg_convert_avx2();
+    mg_narrow_f narrow = avx2 ? mg_narrow_avx2 : mg_narrow_base;
+    mg_widen_f widen = avx2 ? mg_widen_avx2 : mg_widen_base;
+    narrow(xf, x0, nx);
+    narrow(pf, p, np);
     *dtf = (float)dt;
     m->argf[0] = pf; m->argf[1] = dtf; m->resf[0] = cf;
     if (e->setup_f32(m->argf, m->resf, m->iw, m->wf, 0)) return 0;
     for (Py_ssize_t k = 0; k < N; ++k) {
-        for (int i = 0; i < ny; ++i) yf[i] = (float)Y[k * ny + i];
+        narrow(yf, Y + k * ny, ny);
         m->argf[0] = xf; m->argf[1] = yf; m->argf[2] = cf;
         m->resf[0] = xn; m->resf[1] = of;
         if (e->fast_f32(m->argf, m->resf, m->iw, m->wf, 0)) return k;
-        for (int i = 0; i < nx; ++i) { X[k * nx + i] = xn[i]; xf[i] = xn[i]; }
-        for (int i = 0; i < nout; ++i) OUT[k * nout + i] = of[i];
+        widen(X + k * nx, xn, nx);
+        widen(OUT + k * nout, of, nout);
+        float *t = xf; xf = xn; xn = t;  /* the next step reads this one's state */
     }
     return -1;
 }

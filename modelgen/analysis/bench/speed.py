@@ -676,8 +676,8 @@ def table(results: dict[str, Any]) -> str:
                      + (f"{legacy:9.2f}" if legacy else f"{'n/a':>9s}")
                      + (f"{lanes:10.2f}" if lanes else f"{'n/a':>10s}")
                      + (f"{cached:8.2f}" if cached else f"{'n/a':>8s}")
-                     + (f"{floor:7.1f}" if floor else f"{'n/a':>7s}")
-                     + (f"{memory:7.1f}" if memory else f"{'n/a':>7s}")
+                     + (f"{floor:7.1f}" if floor is not None else f"{'n/a':>7s}")
+                     + (f"{memory:7.1f}" if memory is not None else f"{'n/a':>7s}")
                      + f"{q['casadi_vm_vs_extension']:8.0f}"
                      f"{q['numpy_oracle_vs_extension']:11.0f}")
     first = next(iter(results["observers"].values()), {}).get("lanes", {})
