@@ -14,9 +14,7 @@ order). Its outputs are what a controller needs:
 
 The step is split as the committed cores are (:func:`modelgen.codegen.render.split_parametric`):
 ``coef(s) -> c`` holds every subexpression of the speed and the gains only, so the per-sample
-``fast(x, y, c)`` reads no gain, and multiplies by the reciprocal of each such divisor (also
-in c) where the step divides (a VDIV.F32 costs a Cortex-M4F 14 cycles, a VMUL 1); the package
-runs ``coef`` when the scheduled speed changes.
+``fast(x, y, c)`` reads no gain; the package runs ``coef`` when the scheduled speed changes.
 """
 
 from __future__ import annotations
@@ -26,7 +24,6 @@ from typing import Any
 
 import numpy as np
 
-from modelgen.codegen.reciprocals import hoist_reciprocals
 from modelgen.model.parameters import ParameterSet
 from modelgen.model.vehicle import VehicleModel
 from modelgen.observers.layout import ObserverLayout, observer_layout
@@ -119,7 +116,12 @@ def _output_groups(layout: ObserverLayout, out: Any) -> dict[str, Any]:
 
 
 def _split(step: Any) -> tuple[Any, Any]:
-    """coef(s) -> c and fast(x, y, c) (the split of :func:`split_parametric`, on s alone)."""
+    """coef(s) -> c and fast(x, y, c) (the split of :func:`split_parametric`, on s alone).
+
+    Without the host cores' reciprocals (:mod:`modelgen.codegen.reciprocals`): on the
+    Cortex-M4F they cut the mean step by 5-8 % of its cycles but cost the worst step (a
+    coefficient renewal, what the CPU budget is set by) 2.4 % and the flash 140-200 bytes
+    (``modelgen bench ecu``, full car, sta and smo1 implicit)."""
     import casadi as ca
 
     x, y, s = step.sx_in()
@@ -128,10 +130,8 @@ def _split(step: Any) -> tuple[Any, Any]:
     c = ca.vertcat(*symbols) if symbols else ca.SX(0, 1)
     values = ca.vertcat(*parametric) if parametric else ca.SX(0, 1)
     name = step.name()
-    plain = ca.Function(f"{name}_fast", [x, y, c], rest, {"cse": True})
-    inputs, rest, values = hoist_reciprocals(plain, values, 2)
     coef = ca.Function(f"{name}_coef", [s], [values], ["s"], ["c"], {"cse": True})
-    fast = ca.Function(f"{name}_fast", inputs, rest, ["x", "y", "c"],
+    fast = ca.Function(f"{name}_fast", [x, y, c], rest, ["x", "y", "c"],
                        ["x_next", "road", "loads", "residual"], {"cse": True})
     return coef, fast
 

@@ -10,8 +10,9 @@ Cortex-M4F, VMUL 1) and it is the floor of the SIMD lanes, so each such ``a / c_
 ``a * (1 / b)`` may differ from ``a / b`` in the last bit: the observer changes by an ulp per
 division, within every tolerance against the NumPy oracle (which computes the model with its
 own rounding anyway). Everything else is kept operation for operation, and the pair stays
-self-consistent: the scalar core, the lanes, the ECU and CasADi's own evaluation of
-``fast(x, y, setup(p, dt))`` give the same bits.
+self-consistent: the scalar core, the lanes and CasADi's own evaluation of
+``fast(x, y, setup(p, dt))`` give the same bits. (The ECU export keeps its divisions:
+:func:`modelgen.codegen.ecu_core._split` says why.)
 
 CasADi cannot keep ``a * (1 / b)`` inside one expression graph (it folds it back into
 ``a / b``), which is why the reciprocal lives in c: for the per-sample function it is an input.

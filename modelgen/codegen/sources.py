@@ -18,6 +18,7 @@ PACKAGE_DIR = Path(__file__).resolve().parents[1]
 GENERATOR_SOURCES = ("model/mechanics.py", "model/vehicle.py", "observers/methods.py",
                      "observers/layout.py", "codegen/sympy_casadi.py",
                      "codegen/casadi_model.py", "codegen/truth.py", "codegen/render.py",
+                     "codegen/reciprocals.py", "codegen/emit_lanes.py",
                      "codegen/observers/__init__.py", "codegen/observers/common.py",
                      "codegen/observers/step.py", "codegen/observers/smo1.py",
                      "codegen/observers/sta.py", "codegen/observers/hosm.py",
