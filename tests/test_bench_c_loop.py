@@ -96,11 +96,11 @@ def test_a_baseline_revision_is_read_from_the_checkout(tmp_path):
     if not (checkout / ".git").exists() or shutil.which("git") is None:
         pytest.skip("needs the git checkout the tests run from")
     symbol = "mg_quarter_car_sta_implicit"
-    source, nc = speed.baseline_source("HEAD", "quarter_car", symbol, tmp_path)
+    source, nc = speed.baseline_source("HEAD", "quarter_car", symbol, tmp_path, checkout)
     assert source.read_text() == (checkout / "generated" / "quarter_car" /
                                   source.name).read_text()
     obs = Observer("quarter_car", "sta", "implicit")
     assert nc == obs.core.info(obs.core_name)["nc"]
     with pytest.raises(SpecError, match="--baseline no-such-rev: cannot read "
                                         "generated/quarter_car/quarter_car_sta_implicit.c"):
-        speed.baseline_source("no-such-rev", "quarter_car", symbol, tmp_path)
+        speed.baseline_source("no-such-rev", "quarter_car", symbol, tmp_path, checkout)

@@ -178,9 +178,13 @@ _LEGACY_HELPERS = {
 }
 
 
-def baseline_source(rev: str, vehicle: str, symbol: str, workdir: Path) -> tuple[Path, int]:
-    """An observer's generated ``.c`` and ``.h`` at git revision ``rev`` of the checkout,
+def baseline_source(rev: str, vehicle: str, symbol: str, workdir: Path,
+                    repo: Path | None = None) -> tuple[Path, int]:
+    """An observer's generated ``.c`` and ``.h`` at git revision ``rev`` of a checkout,
     written to ``workdir``, and its number of setup values (the header's ``_NC``).
+
+    ``repo`` is the checkout: by default the one modelgen runs from (an editable install),
+    else the current directory's (an installed package is in no checkout).
 
     Raises
     ------
@@ -191,18 +195,20 @@ def baseline_source(rev: str, vehicle: str, symbol: str, workdir: Path) -> tuple
 
     from modelgen.errors import SpecError
 
+    if repo is None:
+        repo = ROOT if (ROOT / ".git").exists() else Path.cwd()
     stem = symbol.removeprefix("mg_")
     out = workdir / f"{stem}.c"
     for suffix in (".c", ".h"):
         name = f"generated/{vehicle}/{stem}{suffix}"
         try:
-            done = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:{name}"],
+            done = subprocess.run(["git", "-C", str(repo), "show", f"{rev}:{name}"],
                                   check=True, capture_output=True, text=True)
         except (OSError, subprocess.CalledProcessError) as exc:
             detail = getattr(exc, "stderr", "") or str(exc)
             raise SpecError(f"--baseline {rev}: cannot read {name} from the checkout at "
-                            f"{ROOT} ({detail.strip()}); give a revision of this git "
-                            "checkout that has the file") from None
+                            f"{repo} ({detail.strip()}); run from a git checkout of modelgen "
+                            "and give a revision that has the file") from None
         (workdir / f"{stem}{suffix}").write_text(done.stdout, encoding="utf-8")
     header = (workdir / f"{stem}.h").read_text(encoding="utf-8")
     found = re.search(rf"#define {symbol.upper()}_NC (\d+)", header)
