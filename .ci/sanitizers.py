@@ -33,7 +33,7 @@ from modelgen.estimation.observer import Observer
 from modelgen.runtime.core import compiled_model
 from modelgen.world.scenarios import scenario
 meas = scenario("quarter-car", length_m=6.0).simulate()  # the truth simulator and model
-pieces = [meas] * 3  # a group of lanes with a padded lane
+pieces = [meas] * 12  # lanes groups with padded lanes: 8 + 4 in double, 12 of 16 in float
 for method in ("smo1", "sta", "hosm", "hosm-model"):
     for precision in ("f64", "f32"):
         obs = Observer("quarter_car", method, precision=precision)
