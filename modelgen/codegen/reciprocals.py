@@ -20,7 +20,6 @@ CasADi cannot keep ``a * (1 / b)`` inside one expression graph (it folds it back
 
 from __future__ import annotations
 
-from collections import Counter
 from typing import Any
 
 __all__ = ["hoist_reciprocals"]
@@ -84,8 +83,3 @@ def hoist_reciprocals(fast: Any, values: Any, c_input: int) -> tuple[list[Any], 
     inputs = list(inputs)
     inputs[c_input] = ca.vertcat(c, *symbols)
     return inputs, outputs, ca.vertcat(values, *reciprocals)
-
-
-def operation_counts(f: Any) -> Counter:
-    """Instructions of an SX function by CasADi operation code (inputs and outputs included)."""
-    return Counter(f.instruction_id(k) for k in range(f.n_instructions()))
