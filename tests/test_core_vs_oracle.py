@@ -29,13 +29,12 @@ Tolerances, with the figures measured when they were set (seed 1):
   multiply by reciprocals of the model's masses and tyre stiffnesses where the oracle applies
   numpy's inverse of M). Explicit hosm-model: 1e-9 (measured 3e-11 to 7e-11, on the tractor;
   the model drift f enters the differentiator, whose |sigma|^(1/3) terms amplify the drift's
-  ulps). Implicit hosm-model: the first 50 samples of each run only, at 1e-10
-  (measured 1.1e-12). Beyond that the trajectories decorrelate completely (a difference of 2 in
-  the normalized injection within about 1000 samples): its discrete map is locally expansive,
-  and the core perturbed by ONE ulp in one state departs from itself the same way
-  (``test_implicit_hosm_model_amplifies_its_own_last_bit``), so no two implementations that
-  are not bit-identical can follow each other there; the one-step comparison covers its
-  arithmetic over every compared sample.
+  ulps). Implicit hosm-model: 1e-9 too (measured 7.5e-14 to 5.0e-13, and 1.3e-10 on the
+  tractor's injection: the same drift ulps through the sign's selection). Its map contracts
+  (the differentiators' linear terms, :mod:`modelgen.observers.oracle.hosm`), so those ulps
+  are forgotten: a one-ulp change of the core's own state fades
+  (``test_implicit_differentiators_forget_their_own_last_bit``). Before the linear terms it
+  was chaotic and could be compared over its first 50 samples only.
 * baked (vehicle parameters compiled in) vs f64: one step along the f64 trajectory 1e-14
   (measured at most 2e-15) except implicit hosm-model, 1e-13 (measured 1.4e-14: the predicted
   error w = z0 + dt z1 + dt^2 (z2 + f) - y cancels to 1e-5 of its terms, magnifying the last-bit
@@ -53,7 +52,7 @@ import numpy as np
 import pytest
 
 from modelgen import _core
-from modelgen.codegen.verify import TRAJECTORY_HORIZON, TRAJECTORY_RTOL
+from modelgen.codegen.verify import TRAJECTORY_RTOL
 from modelgen.estimation.observer import Observer
 from modelgen.model.library import VEHICLES
 from modelgen.model.vehicle import load_model
@@ -158,18 +157,14 @@ def test_trajectory_equals_oracle(vehicle, method, scheme, data, runs):
     ob, p, dt = r["ob"], r["p"], d["dt"]
     out_names, state_names = _names(ob)
     rtol = TRAJECTORY_RTOL.get((method, scheme), 1e-12)
-    horizon = TRAJECTORY_HORIZON.get((method, scheme))
-    n_head = horizon or HEAD
-    n_win = horizon or WINDOW
-    n_rand = horizon or RANDOM
     w0 = d["window"]
     segments = [  # (what, x0, Y, core X, core OUT)
-        ("scenario start", ob.initial_state(d["Y"][0]), d["Y"][:n_head], r["X"][:n_head],
-         r["OUT"][:n_head]),
-        ("event window", r["X"][w0 - 1], d["Y"][w0:w0 + n_win], r["X"][w0:w0 + n_win],
-         r["OUT"][w0:w0 + n_win]),
+        ("scenario start", ob.initial_state(d["Y"][0]), d["Y"][:HEAD], r["X"][:HEAD],
+         r["OUT"][:HEAD]),
+        ("event window", r["X"][w0 - 1], d["Y"][w0:w0 + WINDOW], r["X"][w0:w0 + WINDOW],
+         r["OUT"][w0:w0 + WINDOW]),
     ]
-    Y_rand = r["Y_rand"][:n_rand]
+    Y_rand = r["Y_rand"]
     x0_rand = ob.initial_state(Y_rand[0])
     X_rand, OUT_rand = ob.run_arrays(Y_rand, r["p_rand"], dt, x0_rand)
     for what, x0, Y, X, OUT, pp in [(*s, p) for s in segments] + [
@@ -204,24 +199,32 @@ def test_one_step_equals_oracle(vehicle, method, scheme, data, runs):
         assert_channels_close(X[1:], X_ref, state_names, ONE_STEP_RTOL, f"states of {label}")
 
 
+@pytest.mark.parametrize("method", ["hosm", "hosm-model"])
 @pytest.mark.parametrize("vehicle", VEHICLES)
-def test_implicit_hosm_model_amplifies_its_own_last_bit(vehicle, data, runs):
-    """Why implicit hosm-model is compared over 50 samples only: the core against ITSELF, one
-    state entry changed by one ulp at the event window's start, departs by far more than 1e-12
-    within the window for some entry (in sliding the map forgets some entries exactly, so not
-    every one is expansive)."""
-    r, d = runs[vehicle, "hosm-model", "implicit"], data[vehicle]
+def test_implicit_differentiators_forget_a_perturbation(vehicle, method, data, runs):
+    """The core against ITSELF, one state entry moved by 1e-6 of its range at the event
+    window's start: by the window's last 100 samples every state is back within 1e-10 of its
+    range of the unperturbed run. The map contracts down to a floor of 1e-12 to 2e-11 (on the
+    tractor), where the two runs differ in their last bits and the sign's selection amplifies
+    those; a 1e-9 or 1e-12 change ends at the same floor. Without the linear terms the implicit
+    hosm-model map was chaotic here: a one-ulp change grew past 1e-9 within the window, and
+    core and oracle could be compared over 50 samples only."""
+    r, d = runs[vehicle, method, "implicit"], data[vehicle]
     ob, w0 = r["ob"], d["window"]
-    growth = []
+    reference = r["X"][w0:w0 + WINDOW]
+    scale = np.abs(reference).max(axis=0)
+    scale = np.where(scale > 0, scale, 1.0)
+    tail = []
     for i in range(ob.layout.nx):
         x0 = r["X"][w0 - 1].copy()
-        x0[i] = np.nextafter(x0[i], np.inf)
-        _, OUT = ob.run_arrays(d["Y"][w0:w0 + WINDOW], r["p"], d["dt"], x0)
-        growth.append(channel_errors(OUT, r["OUT"][w0:w0 + WINDOW]).max())
-    assert max(growth) > 1e-9, (
-        f"one-ulp perturbations grew only to {max(growth):.3g} over {WINDOW} samples: the "
-        "implicit hosm-model map is no longer expansive here; compare it over whole "
-        "trajectories (TRAJECTORY_HORIZON)")
+        x0[i] += 1e-6 * scale[i]
+        X, _ = ob.run_arrays(d["Y"][w0:w0 + WINDOW], r["p"], d["dt"], x0)
+        tail.append((np.abs(X - reference) / scale)[-100:].max())
+    worst = int(np.argmax(tail))
+    assert tail[worst] <= 1e-10, (
+        f"moving state {ob.layout.state[worst]!r} by 1e-6 of its range still moves the states "
+        f"by {tail[worst]:.3g} after {WINDOW} samples: the implicit {method} map does not "
+        "contract")
 
 
 @pytest.mark.parametrize(("vehicle", "method", "scheme"), CASES)

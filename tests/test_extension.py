@@ -141,14 +141,16 @@ def test_chunked_runs_equal_one_run(variant, coordinates):
 
 
 # ------------------------------------------------------------------ float32
-# Float32 follows float64 where the observer's discrete map is contracting (sta, implicit
-# smo1): rounding every state, measurement and constant to a relative EPS32 each sample
-# perturbs the road estimate by a few EPS32 of its scale max|u|, and the filters (tau_eq,
-# the tyre inversion) keep about 10-30 samples of such perturbations. Bound: rms of
+# Float32 follows float64 where the observer's discrete map is contracting (sta, every
+# implicit observer): rounding every state, measurement and constant to a relative EPS32
+# each sample perturbs the road estimate by a few EPS32 of its scale max|u|, and the filters
+# (tau_eq, the tyre inversion, the differentiators' linear terms) keep about 10-30 samples of
+# such perturbations. Bound: rms of
 # u_f32 - u_f64 <= 100 EPS32 max|u| (3e-4 to 2e-3 mm here, far inside the 0.05 mm one would
 # accept of a road profiler). Measured (seed 1): 3e-6 to 6.3e-5 mm rms, at least 14x inside.
 FLOAT_FOLLOWS = [(v, m, s) for v in SCENARIOS
-                 for m, s in (("sta", "explicit"), ("sta", "implicit"), ("smo1", "implicit"))]
+                 for m, s in (("sta", "explicit"), ("sta", "implicit"), ("smo1", "implicit"),
+                              ("hosm", "implicit"), ("hosm-model", "implicit"))]
 
 
 def road_estimate(vehicle, method, scheme, precision, coordinates):
@@ -179,10 +181,9 @@ def test_float_follows_double(vehicle, method, scheme, measurements, coordinates
                          [(v, m, s) for v in SCENARIOS for m in METHODS for s in SCHEMES])
 def test_float_as_accurate_as_double(vehicle, method, scheme, measurements, coordinates):
     """Every variant: the f32 road estimate's rms error against the simulated truth is within 5%
-    of the f64 one's. The HOSM implicit variants and explicit smo1 do not FOLLOW f64 sample by
-    sample (their maps amplify last-bit differences, tests/test_core_vs_oracle.py: measured
-    0.6-1.3 mm rms apart for HOSM, and explicit smo1 chatters over 58-65 mm) but are as accurate:
-    measured ratio of the errors 0.995-1.017."""
+    of the f64 one's. The explicit HOSM variants and explicit smo1 do not FOLLOW f64 sample by
+    sample (their chattering amplifies last-bit differences: explicit smo1 chatters over
+    58-65 mm) but are as accurate: measured ratio of the errors 0.995-1.017."""
     m = measurements[vehicle]
     skip = int(round(1.0 / m.dt))
     errors = []

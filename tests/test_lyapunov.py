@@ -47,10 +47,13 @@ def test_the_exponent_of_a_linear_map_is_the_log_of_its_spectral_radius(radius):
     assert lam == pytest.approx(np.log(radius), abs=2e-3)
 
 
-def test_the_implicit_first_order_and_super_twisting_observers_contract():
-    """Measured on lcpc-plates seed 1 (paper suite, 620 m): smo1-implicit -2.3e-5, sta-implicit
-    -0.39 per sample, whatever the start and the first separation's direction;
-    hosm-model-implicit +0.053 does not contract (docs/accuracy.md)."""
+def test_every_implicit_observer_contracts():
+    """Measured on lcpc-plates seed 1 (paper suite, 300 m): smo1-implicit -1e-4, sta-implicit
+    -0.39, hosm-implicit -0.18, hosm-model-implicit -0.18 per sample, whatever the first
+    separation's direction. Without their linear terms (omega -> 0) the differentiators were
+    chaotic here: hosm-model-implicit +0.051, hosm-implicit +0.02 (docs/accuracy.md)."""
     meas = scenario("lcpc-plates", seed=1, length_m=300.0).simulate()
     assert largest_exponent(Observer("full_car", "sta", "implicit"), meas) < -0.1
     assert largest_exponent(Observer("full_car", "smo1", "implicit"), meas) < 0.0
+    for method in ("hosm", "hosm-model"):
+        assert largest_exponent(Observer("full_car", method, "implicit"), meas) < -0.05

@@ -12,6 +12,7 @@ from modelgen.observers.layout import observer_layout
 from modelgen.observers.methods import HOSM_NEWTON_ITERATIONS, METHODS
 from modelgen.observers.oracle import run_oracle, step
 from modelgen.observers.oracle.common import (
+    differentiator_linear_terms,
     hosm_projection,
     model_matrices,
     sat,
@@ -143,34 +144,51 @@ def test_sat_and_sta_projection_solve_the_inclusion():
     assert np.all((np.sign(e) == s)[~sliding])
 
 
-def newton_iterations_to_fixed_point(W, k0, k1, k2):
+def newton_iterations_to_fixed_point(W, k0, k1, k2, a=1.0):
     """How many Newton steps the projection's iteration takes to stop decreasing."""
-    c, rho, steps = min(k2 - W, 0.0), np.cbrt(W), 0
+    c, rho, steps = min(k2 - W, 0.0), np.cbrt(W / a), 0
     while True:
-        new = rho - (((rho + k0) * rho + k1) * rho + c) / ((3.0 * rho + 2.0 * k0) * rho + k1)
+        new = rho - (((a * rho + k0) * rho + k1) * rho + c) / ((3.0 * a * rho + 2.0 * k0) * rho
+                                                                + k1)
         if not new < rho:
             return steps
         rho, steps = new, steps + 1
 
 
-def test_hosm_projection_is_at_machine_precision():
+# a = 1: Levant's differentiator alone; 8 and 64: its linear terms at omega dt = 1 and 3
+@pytest.mark.parametrize("a", [1.0, 8.0, 64.0])
+def test_hosm_projection_is_at_machine_precision(a):
     k0, k1, k2 = 3.0, 1.5 * np.sqrt(3.0), 1.1
     W = np.concatenate([k2 * (1 + np.logspace(-15, 0, 300)), np.logspace(0.4, 300, 3000),
                         np.linspace(0, k2, 50)])
-    # Newton from rho0 = cbrt(W) decreases monotonically and stops within the unrolled steps.
-    steps = max(newton_iterations_to_fixed_point(x, k0, k1, k2) for x in W)
+    # Newton from rho0 = cbrt(W / a) decreases monotonically and stops within the unrolled
+    # steps.
+    steps = max(newton_iterations_to_fixed_point(x, k0, k1, k2, a) for x in W)
     assert steps <= HOSM_NEWTON_ITERATIONS - 2, steps
     for dt, L in [(1.0, 1.0), (1e-3, 2e4), (1e-4, 7.0)]:
         h = dt * dt * dt * L  # as the projection computes it
         w = np.concatenate([W, -W]) * h
-        sigma, s = hosm_projection(w, dt, np.full(w.size, L), k0, k1, k2)
-        a = np.cbrt(np.abs(sigma))
-        gain = [dt * k0 * np.cbrt(L) * a * a, dt**2 * k1 * np.cbrt(L) ** 2 * a, dt**3 * k2 * L]
-        residual = sigma + (gain[0] + gain[1] + gain[2]) * s - w
-        scale = np.abs(sigma) + sum(gain) + np.abs(w)
+        sigma, s = hosm_projection(w, dt, np.full(w.size, L), k0, k1, k2, a)
+        c = np.cbrt(np.abs(sigma))
+        gain = [dt * k0 * np.cbrt(L) * c * c, dt**2 * k1 * np.cbrt(L) ** 2 * c, dt**3 * k2 * L]
+        residual = a * sigma + (gain[0] + gain[1] + gain[2]) * s - w
+        scale = a * np.abs(sigma) + sum(gain) + np.abs(w)
         assert np.all(np.abs(residual) <= 8 * EPS * scale)
         assert np.all(np.abs(s) <= 1.0)
         assert np.all(sigma[np.abs(w) <= h * k2] == 0.0)
+        # the sign of the solution is the sign of w outside the sliding set
+        outside = np.abs(w) > h * k2
+        assert np.all(np.sign(sigma[outside]) == np.sign(w[outside]))
+
+
+def test_differentiator_linear_terms_are_a_triple_pole():
+    """(1 + omega dt)^3 = 1 + dt l0 + dt^2 l1 + dt^3 l2 with s^3 + l0 s^2 + l1 s + l2 =
+    (s + omega)^3: the coefficients numpy's poly gives for three roots at -omega."""
+    omega, dt = 850.0, 1e-3
+    a, l1, l2 = differentiator_linear_terms(omega, dt)
+    _, l0_ref, l1_ref, l2_ref = np.poly([-omega] * 3)
+    assert l1 == pytest.approx(l1_ref, rel=1e-14) and l2 == pytest.approx(l2_ref, rel=1e-14)
+    assert a == pytest.approx(1 + dt * l0_ref + dt**2 * l1_ref + dt**3 * l2_ref, rel=1e-14)
 
 
 # ------------------------------------------------------------------------------------ run
@@ -203,7 +221,8 @@ def test_every_method_runs_on_bigger_vehicles(vehicle, method, scheme):
     lay = observer_layout(model, method)
     n_q = len(model.coordinates)
     obs = {"sta": [2.0] * n_q + [5.0] * n_q + [0.01], "smo1": [0.5] * n_q + [20.0] * n_q + [0.005],
-           "hosm": [100.0] * n_q + [3.0, 1.5, 1.1], "hosm-model": [100.0] * n_q + [3.0, 1.5, 1.1]}
+           "hosm": [100.0] * n_q + [3.0, 1.5, 1.1, 1000.0],
+           "hosm-model": [100.0] * n_q + [3.0, 1.5, 1.1, 1000.0]}
     p = np.concatenate([model.parameter_vector(), obs[method]])
     t = np.arange(40)[:, None] * 1e-3
     Y = 0.01 * np.sin(2 * np.pi * (1 + np.arange(n_q)) * t)

@@ -20,6 +20,7 @@ from modelgen.observers.oracle import run_oracle
 
 EPS = np.finfo(float).eps
 LAMBDAS = [3.0, 1.5, 1.1]  # Levant's recursive-form values for order 2
+OMEGA = 1000.0  # the implicit scheme's linear terms at the default omega dt = 1, dt = 1 ms
 A, W = 0.5, 2.0  # test sinusoid q = A sin(W t): |q'''| = A W^3 = 4
 L_SINE = 2 * A * W**3
 
@@ -32,7 +33,7 @@ def car():
 
 
 def hosm_p(pv, L):
-    return np.concatenate([pv, L, LAMBDAS])
+    return np.concatenate([pv, L, LAMBDAS, [OMEGA]])
 
 
 def z2_of(R):

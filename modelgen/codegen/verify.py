@@ -41,17 +41,13 @@ Array = NDArray[np.float64]
 DT, SPEED, SAMPLES, NOISE = 1e-3, 20.0, 2000, 5e-5
 #: Tolerance of the compiled double variant against the oracle (default 1e-12).
 TRAJECTORY_RTOL = {("smo1", "explicit"): 1e-11, ("sta", "explicit"): 1e-11,
-                   ("hosm-model", "explicit"): 1e-9,
-                   ("hosm-model", "implicit"): 1e-10}
+                   ("hosm-model", "explicit"): 1e-9, ("hosm-model", "implicit"): 1e-9}
 #: The tolerance is at least SPREAD_FACTOR times the oracle's own change when every y is
 #: nudged by ULP_NUDGE (relative, a few units in the last place).
 ULP_NUDGE, SPREAD_FACTOR = 4.4e-16, 10.0
 #: ... but never looser than the loosest built-in tolerance: where the oracle's own spread is
 #: larger (a sign that flips on a last-bit change), agreement to 1e-9 is still required.
 SPREAD_CAP = 1e-9
-#: Samples compared (default: the whole drive): the implicit hosm-model map amplifies a
-#: one-ulp difference over longer runs (tests/test_core_vs_oracle.py).
-TRAJECTORY_HORIZON = {("hosm-model", "implicit"): 50}
 #: Float against double, one step from the double run's states, on the estimates.
 FLOAT_RTOL = 1e-4
 ESTIMATES = ("zeta", "u", "q_hat", "qd_hat")
@@ -140,15 +136,13 @@ def verify_core(core: ModuleType, model: VehicleModel, params: ParameterSet) -> 
             X64, O64 = np.empty((SAMPLES, layout.nx)), np.empty((SAMPLES, n_out))
             core.run(f"{model.name}/{method}/{scheme}/f64", x0, Y, p, DT, X64, O64)
             oracle = _oracle_channels(model, method, scheme, layout, Y, p, x0)
-            n = TRAJECTORY_HORIZON.get(key, SAMPLES)
-            err = float(channel_errors(np.hstack([O64, X64])[:n], oracle[:n]).max())
+            err = float(channel_errors(np.hstack([O64, X64]), oracle).max())
             # the map's own sensitivity: the oracle against itself on y changed in its last
             # bits; a larger vehicle's observer amplifies round-off more than the built-ins'
             nudged = Y * (1 + ULP_NUDGE * rng.choice([-1.0, 1.0], Y.shape))
             nudged[0] = Y[0]  # the first residual stays exactly 0 (its sign is a tie)
             spread = float(channel_errors(
-                _oracle_channels(model, method, scheme, layout, nudged, p, x0)[:n],
-                oracle[:n]).max())
+                _oracle_channels(model, method, scheme, layout, nudged, p, x0), oracle).max())
             checks.append(Check(f"{method}-{scheme} f64 vs oracle", err,
                                 max(TRAJECTORY_RTOL.get(key, 1e-12),
                                     min(SPREAD_FACTOR * spread, SPREAD_CAP))))

@@ -11,6 +11,7 @@ there is :mod:`modelgen.estimation.gain_design`; the rules, with k = ``NOISE_K``
               alpha = 1.1 f+, lambda = 1.5 sqrt(f+)                        (Levant's rule)
   hosm        L = margin max |d^3 q / dt^3|                   (f+ of the 2008 paper)
   hosm-model  L = margin max |d/dt G zeta|
+  hosm, hosm-model (implicit scheme)   omega = OMEGA_DT / dt   (the linear terms' pole)
 
 every bound floored at ``MISMATCH_FRACTION`` of the largest one and at ``BOUND_FLOOR``.
 :func:`paper_gains` gives the seed papers' literal values. NumPy only.
@@ -31,6 +32,12 @@ DEFAULT_MARGIN = 1.5
 PAPER_F_PLUS = 2.0
 LEVANT = (2.0, 1.5, 1.1)
 NOISE_K = 3.0
+#: omega dt of the implicit differentiators' linear terms (a triple pole at -omega; see
+#: :mod:`modelgen.observers.oracle.hosm`). From 0.5 up their maps contract on every built-in
+#: scenario; 1 lowers the band-passed road error everywhere (larger values lower it further on
+#: nominal noise but let more of the noise through unfiltered, and at 5x noise they are worse;
+#: docs/accuracy.md has the scan).
+OMEGA_DT = 1.0
 MISMATCH_FRACTION = 0.05
 BOUND_FLOOR = 1e-3
 
@@ -96,6 +103,7 @@ def auto_gains(method: str, coordinates: tuple[str, ...], bounds: Mapping[str, A
         key = "qddd" if method == "hosm" else "g_zeta_rate"
         per_coordinate("L", margin * _floored(np.asarray(bounds[key], float)))
         out.update(zip(("lam0", "lam1", "lam2"), LEVANT, strict=True))
+        out["omega"] = OMEGA_DT / dt
     return out
 
 
@@ -107,7 +115,8 @@ def paper_gains(method: str, coordinates: tuple[str, ...], dt: float) -> dict[st
         # The paper prints lambda0 L^(1/3) = 1.33, lambda1 L^(1/2) = 1.5, lambda2 L = 2.2 at
         # L = f+ = 2; our coefficients multiply those powers of L.
         out = {f"L_{c}": f for c in coordinates}
-        out.update(lam0=1.33 / f ** (1 / 3), lam1=1.5 / f**0.5, lam2=2.2 / f)
+        out.update(lam0=1.33 / f ** (1 / 3), lam1=1.5 / f**0.5, lam2=2.2 / f,
+                   omega=OMEGA_DT / dt)
         return out
     fs = np.full(n, f)
     return auto_gains(method, coordinates, {"qd": fs, "g_zeta": fs}, dt, margin=1.0)

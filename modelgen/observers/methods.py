@@ -51,8 +51,9 @@ class MethodSpec:
 SPECS: dict[str, MethodSpec] = {
     "smo1": MethodSpec("smo1", ("x1", "x2", "s1_f", "s2_f", "E1"), ("L1", "L2"), ("tau_eq",)),
     "sta": MethodSpec("sta", ("x1", "x2", "w_f"), ("lambda", "alpha"), ("tau_eq",)),
-    "hosm": MethodSpec("hosm", ("z0", "z1", "z2"), ("L",), ("lam0", "lam1", "lam2")),
-    "hosm-model": MethodSpec("hosm-model", ("z0", "z1", "z2"), ("L",), ("lam0", "lam1", "lam2")),
+    "hosm": MethodSpec("hosm", ("z0", "z1", "z2"), ("L",), ("lam0", "lam1", "lam2", "omega")),
+    "hosm-model": MethodSpec("hosm-model", ("z0", "z1", "z2"), ("L",),
+                             ("lam0", "lam1", "lam2", "omega")),
 }
 
 

@@ -78,27 +78,34 @@ def cbrt(v: Any) -> Any:
     return v ** (1.0 / 3.0)
 
 
-def hosm_projection(w: Any, dt: Any, L: Any, k0: Any, k1: Any, k2: Any,
+def hosm_projection(w: Any, dt: Any, L: Any, k0: Any, k1: Any, k2: Any, a: Any,
                     iterations: int) -> tuple[Any, Any]:
     """sigma and s in Sign(sigma) with
-    sigma + (dt k0 L^(1/3)|sigma|^(2/3) + dt^2 k1 L^(2/3)|sigma|^(1/3) + dt^3 k2 L) s = w.
+    a sigma + (dt k0 L^(1/3)|sigma|^(2/3) + dt^2 k1 L^(2/3)|sigma|^(1/3) + dt^3 k2 L) s = w.
 
     h = dt^3 L, W = |w|/h, s = sat(w / (h k2)); rho, the positive root of
-    rho^3 + k0 rho^2 + k1 rho + min(k2 - W, 0), by unrolled Newton from cbrt(W) (an upper
-    bound: Newton from above on an increasing convex cubic decreases monotonically); sigma =
-    s h rho^3 when W > k2, else 0. The same arithmetic as the NumPy oracle.
+    a rho^3 + k0 rho^2 + k1 rho + min(k2 - W, 0), by unrolled Newton from cbrt(W / a) (an
+    upper bound: Newton from above on an increasing convex cubic decreases monotonically);
+    sigma = s h rho^3 when W > k2, else 0. The same arithmetic as the NumPy oracle.
     """
     h = dt * dt * dt * L
     s = saturate(w / (h * k2))
     W = ca.fabs(w) / h
     c = ca.fmin(k2 - W, 0.0)
-    rho = cbrt(W)
+    rho = cbrt(W / a)
     for _ in range(iterations):
-        P = ((rho + k0) * rho + k1) * rho + c
-        dP = (3.0 * rho + 2.0 * k0) * rho + k1
+        P = ((a * rho + k0) * rho + k1) * rho + c
+        dP = (3.0 * a * rho + 2.0 * k0) * rho + k1
         rho = rho - P / dP
     sigma = ca.if_else(W > k2, s * (h * (rho * rho * rho)), 0.0)
     return sigma, s
+
+
+def differentiator_linear_terms(omega: Any, dt: Any) -> tuple[Any, Any, Any]:
+    """(a, l1, l2) = ((1 + omega dt)^3, 3 omega^2, omega^3): the implicit differentiators'
+    linear terms, a triple pole at -omega (the oracle's arithmetic)."""
+    b = 1.0 + omega * dt
+    return b * b * b, 3.0 * (omega * omega), omega * omega * omega
 
 
 def hosm_coefficients(g: dict[str, Any]) -> tuple[Any, Any, Any]:

@@ -1,9 +1,10 @@
 """Third-order observer: Levant's second-order robust exact differentiator (IJVD 2008) in CasADi.
 
 State blocks: z0, z1, z2 (estimates of q, q', q''). Gains: L (per coordinate, bound of |q'''|)
-and the coefficients lam0, lam1, lam2. The explicit scheme is the recursive form, the implicit
-one the non-recursive form with a backward-Euler set-valued sign. Equations and sample
-convention: :mod:`modelgen.observers.oracle.hosm`.
+and the coefficients lam0, lam1, lam2, omega. The explicit scheme is the recursive form, the
+implicit one the non-recursive form with linear terms (a triple pole at -omega) and a
+backward-Euler set-valued sign. Equations and sample convention:
+:mod:`modelgen.observers.oracle.hosm`.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import casadi as ca
 from modelgen.codegen.observers.common import (
     ModelTerms,
     cbrt,
+    differentiator_linear_terms,
     hosm_coefficients,
     hosm_projection,
 )
@@ -43,11 +45,12 @@ def build(T: ModelTerms, scheme: str, s: dict[str, Any], g: dict[str, Any], y: A
         shown, residual = {"z0": z0, "z1": z1, "z2": z2}, -d0
     else:
         k0, k1, k2 = hosm_coefficients(g)
+        a, l1, l2 = differentiator_linear_terms(g["omega"], dt)
         w = z0 + dt * z1 + dt * dt * z2 - y
-        sigma, sel = hosm_projection(w, dt, L, k0, k1, k2, HOSM_NEWTON_ITERATIONS)
-        r = -k2 * L * sel
+        sigma, sel = hosm_projection(w, dt, L, k0, k1, k2, a, HOSM_NEWTON_ITERATIONS)
+        r = -k2 * L * sel - l2 * sigma
         z2n = z2 + dt * r
-        z1n = z1 + dt * (z2n - k1 * (L13 * L13) * cbrt(ca.fabs(sigma)) * sel)
+        z1n = z1 + dt * (z2n - k1 * (L13 * L13) * cbrt(ca.fabs(sigma)) * sel - l1 * sigma)
         new = {"z0": y + sigma, "z1": z1n, "z2": z2n}
         shown, residual = new, -sigma
     zeta, w_hat = readout(T, shown["z0"], shown["z1"], shown["z2"])

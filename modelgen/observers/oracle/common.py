@@ -231,40 +231,46 @@ def tyre_step(u_prev: Array, zeta: Array, a: Array, kt: Array) -> Array:
 
 # ------------------------------------------------------------------ implicit HOSM projection
 def hosm_projection(w: Array, dt: float, L: Array, k0: float, k1: float, k2: float,
-                    ) -> tuple[Array, Array]:
+                    a: float = 1.0) -> tuple[Array, Array]:
     """Solve the implicit (backward-Euler) inclusion of the order-2 HOSM, element-wise.
 
     Finds sigma and s in Sign(sigma) with
 
-        sigma + (dt k0 L^(1/3) |sigma|^(2/3) + dt^2 k1 L^(2/3) |sigma|^(1/3) + dt^3 k2 L) s = w.
+        a sigma + (dt k0 L^(1/3) |sigma|^(2/3) + dt^2 k1 L^(2/3) |sigma|^(1/3) + dt^3 k2 L) s = w,
 
-    With h = dt^3 L (``dt * dt * dt * L``) and W = |w| / h:
+    a >= 1 the coefficient of the differentiator's linear terms
+    (:func:`differentiator_linear_terms`; a = 1 without them). With h = dt^3 L
+    (``dt * dt * dt * L``) and W = |w| / h:
 
-    * if |w| <= h k2 (``hk2 = h * k2``): sigma = 0 and s = w / hk2 (which lies in [-1, 1]);
+    * if |w| <= h k2 (``hk2 = h * k2``): sigma = 0 and s = w / hk2 (which lies in [-1, 1]):
+      the sliding set does not depend on a, since the linear terms vanish on it;
     * else s = sign(w) and sigma = s h rho^3 where rho = |sigma|^(1/3) / (dt L^(1/3)) is the
-      positive root of the monotone cubic P(rho) = rho^3 + k0 rho^2 + k1 rho + (k2 - W).
+      positive root of the monotone cubic P(rho) = a rho^3 + k0 rho^2 + k1 rho + (k2 - W).
 
     Both cases use s = sat(w / hk2). Arithmetic, the generated cores' (a division by a
-    run-time constant is a multiplication by its reciprocal there): ``w * (1 / hk2)`` and
-    ``|w| * (1 / h)``. The root is found by exactly
+    run-time constant is a multiplication by its reciprocal there): ``w * (1 / hk2)``,
+    ``|w| * (1 / h)`` and ``W * (1 / a)``. The root is found by exactly
     :data:`~modelgen.observers.methods.HOSM_NEWTON_ITERATIONS` Newton iterations
-    rho <- rho - P(rho) / P'(rho) (Horner: P = ((rho + k0) rho + k1) rho + c,
-    P' = (3 rho + 2 k0) rho + k1) from rho0 = cbrt(W). rho0 bounds the root from above
-    (P(rho0) = k0 W^(2/3) + k1 W^(1/3) + k2 > 0) and P is increasing and convex on rho >= 0, so
-    the iterates decrease monotonically to the root. The constant term is c = min(k2 - W, 0),
-    so that the iteration is well defined (root 0) in the sliding case too, where its result is
-    discarded: code that evaluates both sides of the branch then never divides by zero.
+    rho <- rho - P(rho) / P'(rho) (Horner: P = ((a rho + k0) rho + k1) rho + c,
+    P' = (3 a rho + 2 k0) rho + k1) from rho0 = cbrt(W / a). rho0 bounds the root from above
+    (P(rho0) = k0 (W/a)^(2/3) + k1 (W/a)^(1/3) + k2 > 0) and P is increasing and convex on
+    rho >= 0, so the iterates decrease monotonically to the root. The constant term is
+    c = min(k2 - W, 0), so that the iteration is well defined (root 0) in the sliding case too,
+    where its result is discarded: code that evaluates both sides of the branch then never
+    divides by zero.
 
     Parameters
     ----------
     w : ndarray, (n,)
-        The predicted output error (the left side at s = 0), m or rad.
+        The predicted output error (the left side at s = 0, sigma = 0), m or rad.
     dt : float
         Sample time, s.
     L : ndarray, (n,)
         Bound on the third derivative, > 0.
     k0, k1, k2 : float
         Non-recursive HOSM coefficients, > 0.
+    a : float
+        Coefficient of sigma, >= 1 (1: Levant's differentiator alone).
 
     Returns
     -------
@@ -277,13 +283,27 @@ def hosm_projection(w: Array, dt: float, L: Array, k0: float, k1: float, k2: flo
     s = sat(w * (1.0 / hk2))
     W = np.abs(w) * (1.0 / h)
     c = np.minimum(k2 - W, 0.0)
-    rho = cbrt(W)
+    rho = cbrt(W * (1.0 / a))
     for _ in range(HOSM_NEWTON_ITERATIONS):
-        P = ((rho + k0) * rho + k1) * rho + c
-        dP = (3.0 * rho + 2.0 * k0) * rho + k1
+        P = ((a * rho + k0) * rho + k1) * rho + c
+        dP = (3.0 * a * rho + 2.0 * k0) * rho + k1
         rho = rho - P / dP
     sigma = np.where(np.abs(w) > hk2, s * (h * (rho * rho * rho)), 0.0)
     return sigma, s
+
+
+def differentiator_linear_terms(omega: float, dt: float) -> tuple[float, float, float]:
+    """(a, l1, l2): the implicit differentiators' linear terms for a triple pole at -omega.
+
+    The linear corrections -l0 sigma, -l1 sigma, -l2 sigma added to z0', z1', z2' with
+    l0 = 3 omega, l1 = 3 omega^2, l2 = omega^3 (s^3 + l0 s^2 + l1 s + l2 = (s + omega)^3).
+    Backward Euler puts dt l0 + dt^2 l1 + dt^3 l2 sigma on the left side of the projection's
+    equation, so its coefficient of sigma is a = 1 + that = (1 + omega dt)^3; l0 enters only
+    through a. Arithmetic: ``b = 1 + omega * dt``, ``a = b * b * b``, ``l1 = 3 * (omega *
+    omega)``, ``l2 = omega * omega * omega``.
+    """
+    b = 1.0 + omega * dt
+    return b * b * b, 3.0 * (omega * omega), omega * omega * omega
 
 
 def hosm_coefficients(gains: dict[str, Array | float]) -> tuple[float, float, float]:

@@ -18,7 +18,19 @@ no filtering:
 lam0, lam1, lam2 = 3, 1.5, 1.1 are Levant's values for n = 2; they are parameters so that they
 can change without recompiling.
 
-State blocks: z0, z1, z2 (n_q each). Parameters: L_<q> (m/s^3 or rad/s^3), lam0, lam1, lam2.
+The implicit scheme adds linear terms -l_i sigma with a triple pole at -omega
+(:func:`~modelgen.observers.oracle.common.differentiator_linear_terms`), a differentiator
+"homogeneous in the bi-limit" (Angulo, Moreno, Fridman, Automatica 49, 2013): the linear terms
+vanish on the sliding set sigma = 0, so the differentiator stays exact there (its fixed point
+on a signal with a zero third derivative is unchanged), and outside it they correct z2, which
+the sign term alone never does (its Jacobian has an eigenvalue of exactly 1 there): without
+them the backward-Euler map is chaotic on noisy data (largest Lyapunov exponent +0.05 per
+sample on lcpc-plates), with them it contracts (docs/accuracy.md). The explicit scheme is
+Levant's differentiator alone (forward Euler of the linear terms at omega dt = 3 would be
+unstable) and ignores omega.
+
+State blocks: z0, z1, z2 (n_q each). Parameters: L_<q> (m/s^3 or rad/s^3), lam0, lam1, lam2,
+omega (rad/s).
 The scaffold (:mod:`modelgen.observers.oracle.step`) adds the tyre state.
 
 Powers are computed as: |d|^(1/2) = sqrt(|d|), |d|^(1/3) = cbrt(|d|), |d|^(2/3) =
@@ -36,6 +48,7 @@ from modelgen.observers.oracle.common import (
     Array,
     ModelMatrices,
     cbrt,
+    differentiator_linear_terms,
     hosm_coefficients,
     hosm_projection,
     sign,
@@ -81,24 +94,26 @@ def explicit(s: dict[str, Array], g: dict, y: Array, dt: float, mats: ModelMatri
 
 
 def implicit(s: dict[str, Array], g: dict, y: Array, dt: float, mats: ModelMatrices) -> Step:
-    """Backward Euler of the non-recursive differentiator, from x_{k-1} and y_k.
+    """Backward Euler of the non-recursive differentiator with linear terms, from x_{k-1}, y_k.
 
     The non-recursive form (Levant 2003, eq. 7) with k0 = lam0, k1 = lam1 lam0^(1/2),
-    k2 = lam2 (:func:`~modelgen.observers.oracle.common.hosm_coefficients`) and sigma = z0 - y:
+    k2 = lam2 (:func:`~modelgen.observers.oracle.common.hosm_coefficients`), sigma = z0 - y and
+    the linear terms of the module doc (l0, l1, l2 = 3 omega, 3 omega^2, omega^3):
 
-        z0' = z1 - k0 L^(1/3) |sigma|^(2/3) sign(sigma)
-        z1' = z2 - k1 L^(2/3) |sigma|^(1/3) sign(sigma)
-        z2' = -k2 L sign(sigma)
+        z0' = z1 - k0 L^(1/3) |sigma|^(2/3) sign(sigma) - l0 sigma
+        z1' = z2 - k1 L^(2/3) |sigma|^(1/3) sign(sigma) - l1 sigma
+        z2' = -k2 L sign(sigma) - l2 sigma
 
     Backward Euler with every term at sample k (sigma_k = z0_k - y_k, s in Sign(sigma_k)) and
-    x = x_{k-1}:
+    x = x_{k-1}, a = (1 + omega dt)^3
+    (:func:`~modelgen.observers.oracle.common.differentiator_linear_terms`):
 
         w = z0 + dt * z1 + dt * dt * z2 - y_k
-        sigma + (dt k0 L^(1/3) |sigma|^(2/3) + dt^2 k1 L^(2/3) |sigma|^(1/3) + dt^3 k2 L) s = w
+        a sigma + (dt k0 L^(1/3) |sigma|^(2/3) + dt^2 k1 L^(2/3) |sigma|^(1/3) + dt^3 k2 L) s = w
                           (solved by :func:`~modelgen.observers.oracle.common.hosm_projection`)
-        r    = -k2 * L * s
+        r    = -k2 * L * s - l2 * sigma
         z2_k = z2 + dt * r
-        z1_k = z1 + dt * (z2_k - k1 * L^(2/3) * |sigma|^(1/3) * s)
+        z1_k = z1 + dt * (z2_k - k1 * L^(2/3) * |sigma|^(1/3) * s - l1 * sigma)
         z0_k = y_k + sigma
 
     On a signal with q''' = 0 the fixed point is exact: z0 = q(t_k), z1 = (q_k - q_{k-1}) / dt
@@ -107,12 +122,14 @@ def implicit(s: dict[str, Array], g: dict, y: Array, dt: float, mats: ModelMatri
     """
     L = g["L"]
     k0, k1, k2 = hosm_coefficients(g)
+    a, l1, l2 = differentiator_linear_terms(g["omega"], dt)
     L13 = cbrt(L)
     w = s["z0"] + dt * s["z1"] + dt * dt * s["z2"] - y
-    sigma, sel = hosm_projection(w, dt, L, k0, k1, k2)
-    r = -k2 * L * sel
+    sigma, sel = hosm_projection(w, dt, L, k0, k1, k2, a)
+    r = -k2 * L * sel - l2 * sigma
     new = {"z2": s["z2"] + dt * r}
-    new["z1"] = s["z1"] + dt * (new["z2"] - k1 * (L13 * L13) * cbrt(np.abs(sigma)) * sel)
+    new["z1"] = s["z1"] + dt * (new["z2"] - k1 * (L13 * L13) * cbrt(np.abs(sigma)) * sel
+                                - l1 * sigma)
     new["z0"] = y + sigma
     zeta, w_hat = readout(mats, new["z0"], new["z1"], new["z2"])
     out = {"zeta": zeta, "q_hat": new["z0"], "qd_hat": new["z1"], "residual": -sigma,

@@ -16,7 +16,11 @@ z0 -> q, z1 -> q', z2 -> G zeta = M^-1 (C u + D u'). L bounds the derivative of 
 acceleration |d/dt (G zeta)| (plus model mismatch), about 1e4 m/s^3 on a wheel on an ISO class C
 road at 20 m/s (DESIGN.md section 6). Output: w_hat = z2, zeta = (M z2)[wheel rows].
 
-State blocks: z0, z1, z2 (n_q each). Parameters: L_<q> (m/s^3 or rad/s^3), lam0, lam1, lam2.
+The implicit scheme adds the linear terms of :mod:`modelgen.observers.oracle.hosm` (a triple
+pole at -omega), which make its map contractive on noisy data; the explicit scheme ignores omega.
+
+State blocks: z0, z1, z2 (n_q each). Parameters: L_<q> (m/s^3 or rad/s^3), lam0, lam1, lam2,
+omega (rad/s).
 The scaffold (:mod:`modelgen.observers.oracle.step`) adds the tyre state. Powers as in
 :mod:`modelgen.observers.oracle.hosm`.
 """
@@ -30,6 +34,7 @@ from modelgen.observers.oracle.common import (
     Array,
     ModelMatrices,
     cbrt,
+    differentiator_linear_terms,
     drift,
     hosm_coefficients,
     hosm_projection,
@@ -71,17 +76,19 @@ def explicit(s: dict[str, Array], gains: dict, y: Array, dt: float,
 
 def implicit(s: dict[str, Array], gains: dict, y: Array, dt: float,
              mats: ModelMatrices) -> Step:
-    """Backward Euler, f explicit, from x_{k-1} and y_k.
+    """Backward Euler with linear terms, f explicit, from x_{k-1} and y_k.
 
-    The injections are taken at sigma_k = z0_k - y_k (s in Sign(sigma_k)), the drift at the old
-    rate, f = f(y_k, z1_{k-1}):
+    The injections, and the linear terms -l_i sigma (l1 = 3 omega^2, l2 = omega^3, l0 through
+    a = (1 + omega dt)^3: :func:`~modelgen.observers.oracle.common.differentiator_linear_terms`),
+    are taken at sigma_k = z0_k - y_k (s in Sign(sigma_k)), the drift at the old rate,
+    f = f(y_k, z1_{k-1}):
 
         w = z0 + dt * z1 + dt * dt * (z2 + f) - y_k
-        sigma + (dt k0 L^(1/3) |sigma|^(2/3) + dt^2 k1 L^(2/3) |sigma|^(1/3) + dt^3 k2 L) s = w
+        a sigma + (dt k0 L^(1/3) |sigma|^(2/3) + dt^2 k1 L^(2/3) |sigma|^(1/3) + dt^3 k2 L) s = w
                           (solved by :func:`~modelgen.observers.oracle.common.hosm_projection`)
-        r    = -k2 * L * s
+        r    = -k2 * L * s - l2 * sigma
         z2_k = z2 + dt * r
-        z1_k = z1 + dt * (f + z2_k - k1 * L^(2/3) * |sigma|^(1/3) * s)
+        z1_k = z1 + dt * (f + z2_k - k1 * L^(2/3) * |sigma|^(1/3) * s - l1 * sigma)
         z0_k = y_k + sigma
 
     Outputs of sample k, from x_k: q_hat = z0_k, qd_hat = z1_k, residual = -sigma,
@@ -89,13 +96,15 @@ def implicit(s: dict[str, Array], gains: dict, y: Array, dt: float,
     """
     L = gains["L"]
     k0, k1, k2 = hosm_coefficients(gains)
+    a, l1, l2 = differentiator_linear_terms(gains["omega"], dt)
     L13 = cbrt(L)
     f = drift(mats, y, s["z1"])
     w = s["z0"] + dt * s["z1"] + dt * dt * (s["z2"] + f) - y
-    sigma, sel = hosm_projection(w, dt, L, k0, k1, k2)
-    r = -k2 * L * sel
+    sigma, sel = hosm_projection(w, dt, L, k0, k1, k2, a)
+    r = -k2 * L * sel - l2 * sigma
     new = {"z2": s["z2"] + dt * r}
-    new["z1"] = s["z1"] + dt * (f + new["z2"] - k1 * (L13 * L13) * cbrt(np.abs(sigma)) * sel)
+    new["z1"] = s["z1"] + dt * (f + new["z2"] - k1 * (L13 * L13) * cbrt(np.abs(sigma)) * sel
+                                - l1 * sigma)
     new["z0"] = y + sigma
     zeta = zeta_from_w(mats, new["z2"])
     out = {"zeta": zeta, "q_hat": new["z0"], "qd_hat": new["z1"], "residual": -sigma,

@@ -24,7 +24,7 @@ def validate_parameters(model: VehicleModel, method: str, p: object) -> Array:
     """Check p's shape and values; return it as a float64 array, (n_p,).
 
     Vehicle parameters must be finite and within their declared bounds; every observer
-    parameter (gains, tau_eq, lam0..lam2) must be finite and > 0.
+    parameter (gains, tau_eq, lam0..lam2, omega) must be finite and > 0.
 
     Raises
     ------
