@@ -235,3 +235,21 @@ def test_a_missing_compiler_is_named(tmp_path):
     line = one_line_failure(cli(["build", "tandem_trailer.py"], tmp_path, cache,
                                 env={"CC": "no-such-cc", "PATH": str(empty)}))
     assert "no C compiler found" in line
+
+
+def test_a_vehicle_file_changed_during_the_build_is_not_cached(tmp_path):
+    """The compiler (a wrapper around the real one) edits the vehicle file while the build
+    runs: what was built may match either version, so the build fails and caches nothing."""
+    vehicle = write_vehicle(tmp_path, GOOD)
+    real = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+    if real is None:
+        pytest.skip("needs a C compiler")
+    wrapper = tmp_path / "editing-cc"
+    wrapper.write_text(f"#!/bin/sh\necho '# edited during the build' >> '{vehicle}'\n"
+                       f"exec '{real}' \"$@\"\n")
+    wrapper.chmod(0o755)
+    cache = tmp_path / "cache"
+    line = one_line_failure(cli(["build", "tandem_trailer.py"], tmp_path, cache,
+                                env={"CC": str(wrapper)}))
+    assert "changed while the build ran; nothing was cached" in line
+    assert not any(p.is_dir() and not p.name.startswith(".") for p in cache.iterdir())

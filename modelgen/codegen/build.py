@@ -165,6 +165,13 @@ def build(model: VehicleModel, params: ParameterSet | None = None, *,
     tmp = Path(tempfile.mkdtemp(prefix=f".{model.name}-", dir=root))
     try:
         module, manifest = _build_into(model, params, key, name, tmp, report)
+        if build_key(model) != key:
+            # the generator's sources (or the vehicle file) changed on disk while this build
+            # ran: what it generated may come from either version, so it must not be cached
+            # under either key
+            raise SpecError(f"{model.source.path}: modelgen's generator sources or the vehicle "
+                            "file changed while the build ran; nothing was cached: restart "
+                            "Python and build again")
         if folder.exists():
             shutil.rmtree(folder)
         os.replace(tmp, folder)
