@@ -40,38 +40,58 @@ static const char *mg_lanes_isa(const mg_entry *e) {
 static int mg_lanes_of(const mg_entry *e) { return e->fast_f64 ? MG_LANES_F64 : MG_LANES_F32; }
 
 /* Run G groups of L drives, every array in the lanes layout (element j of lane l of a row at
- * [j * L + l]): x0 (G, nx, L), Y (G, N, ny, L), p (G L, np), dt (G L); X (G, N, nx, L),
- * OUT (G, N, nout, L). The lanes function reads the previous row of X and writes the next rows
- * of X and OUT in place (the double variants; the float ones through float buffers, as the
- * scalar float run converts). Work memory: `m` (work_alloc) and, for float, `buf` of
- * 2 nx + ny + nc + nout floats per lane; for double `buf` holds c (nc per lane).
+ * [j * L + l]): x0 (G, nx, L), Y (G, N, ny, L), p (G L, np), dt (G L). With cols == NULL:
+ * X (G, N, nx, L) and OUT (G, N, nout, L), every state and output of every sample; the lanes
+ * function reads the previous row of X and writes the next rows of X and OUT in place (the
+ * double variants; the float ones through float buffers, as the scalar float run converts).
+ * With cols (ncols output indices): X (G, nx, L) receives the state after the last sample and
+ * OUT (G, N, ncols, L) the selected outputs only; the states and the full output row stay in
+ * two rows of `buf` (in cache), so the memory traffic per sample is y in, ncols values out.
+ * Work memory: `m` (work_alloc) and `buf` of nc + 2 nx + ny + 2 nout values per lane in the
+ * variant's precision (c, two state rows, y for float, one output row, the selected outputs
+ * of a float row).
  * Returns 0, or -1 when a setup call fails. */
 static int mg_lanes_run(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G, Py_ssize_t N,
                         const double *x0, const double *Y, const double *p, const double *dt,
-                        double *X, double *OUT) {
+                        double *X, double *OUT, const int *cols, int ncols) {
     const int nx = e->nx, ny = e->ny, np = e->np, nc = e->nc > 0 ? e->nc : 1, nout = e->nout;
     const int L = mg_lanes_of(e), avx2 = mg_have_avx2();
     const Py_ssize_t sx = (Py_ssize_t)nx * L, sy = (Py_ssize_t)ny * L;
-    const Py_ssize_t so = (Py_ssize_t)nout * L;
+    const Py_ssize_t so = (Py_ssize_t)nout * L, ss = (Py_ssize_t)ncols * L;
     mg_lanes_f64 f64 = e->fast_f64 ? (avx2 && e->lanes_f64_avx2 ? e->lanes_f64_avx2
                                                                 : e->lanes_f64_base) : 0;
     mg_lanes_f32 f32 = e->fast_f32 ? (avx2 && e->lanes_f32_avx2 ? e->lanes_f32_avx2
                                                                 : e->lanes_f32_base) : 0;
     for (Py_ssize_t g = 0; g < G; ++g) {
         const double *xg = x0 + g * sx, *Yg = Y + g * N * sy;
-        double *Xg = X + g * N * sx, *Og = OUT + g * N * so;
+        double *Xg = cols ? X + g * sx : X + g * N * sx;
+        double *Og = OUT + g * N * (cols ? ss : so);
         if (f64) {
-            double *c = buf;
+            double *c = buf, *xa = c + (Py_ssize_t)nc * L, *xb = xa + sx, *out = xb + sx;
             for (int l = 0; l < L; ++l) {  /* c = setup(p, dt) of each lane's drive */
                 Py_ssize_t d = g * L + l;
                 m->arg[0] = p + d * np; m->arg[1] = dt + d; m->res[0] = m->c;
                 if (e->setup_f64(m->arg, m->res, m->iw, m->w, 0)) return -1;
                 for (int j = 0; j < nc; ++j) c[j * L + l] = m->c[j];
             }
-            for (Py_ssize_t k = 0; k < N; ++k)
-                f64(k ? Xg + (k - 1) * sx : xg, Yg + k * sy, c, Xg + k * sx, Og + k * so);
+            if (!cols) {
+                for (Py_ssize_t k = 0; k < N; ++k)
+                    f64(k ? Xg + (k - 1) * sx : xg, Yg + k * sy, c, Xg + k * sx, Og + k * so);
+                continue;
+            }
+            memcpy(xa, xg, (size_t)sx * sizeof(double));
+            for (Py_ssize_t k = 0; k < N; ++k) {
+                f64(xa, Yg + k * sy, c, xb, out);
+                double *row = Og + k * ss;
+                for (int j = 0; j < ncols; ++j)
+                    memcpy(row + (Py_ssize_t)j * L, out + (Py_ssize_t)cols[j] * L,
+                           (size_t)L * sizeof(double));
+                double *t = xa; xa = xb; xb = t;
+            }
+            memcpy(Xg, xa, (size_t)sx * sizeof(double));
         } else {
             float *xa = buf, *xb = xa + sx, *y = xb + sx, *c = y + sy, *out = c + nc * L;
+            float *sel = out + so;
             /* the scalar float run's own buffers for p, dt and c (work_alloc's layout) */
             float *pf = m->buf + 2 * nx + ny, *dtf = pf + np, *cf = dtf + 1 + nout;
             for (int l = 0; l < L; ++l) {
@@ -88,10 +108,18 @@ static int mg_lanes_run(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G, P
             for (Py_ssize_t k = 0; k < N; ++k) {
                 narrow(y, Yg + k * sy, sy);
                 f32(xa, y, c, xb, out);
-                widen(Xg + k * sx, xb, sx);
-                widen(Og + k * so, out, so);
+                if (cols) {  /* gathered, then widened as one block */
+                    for (int j = 0; j < ncols; ++j)
+                        memcpy(sel + (Py_ssize_t)j * L, out + (Py_ssize_t)cols[j] * L,
+                               (size_t)L * sizeof(float));
+                    widen(Og + k * ss, sel, ss);
+                } else {
+                    widen(Xg + k * sx, xb, sx);
+                    widen(Og + k * so, out, so);
+                }
                 float *t = xa; xa = xb; xb = t;
             }
+            if (cols) widen(Xg, xa, sx);
         }
     }
     return 0;

@@ -283,12 +283,13 @@ release2:
 #include "mg_lanes_loop.h"
 
 PyDoc_STRVAR(run_lanes_doc,
-"run_lanes(name, x0, Y, p, dt, X, OUT)\n--\n\n"
+"run_lanes(name, x0, Y, p, dt, X, OUT, columns=None)\n--\n\n"
 "Run the observer `name` over G groups of L drives of N samples each with its SIMD lanes\n"
 "variant (L = info(name)['lanes']), every array in the lanes layout (element j of lane l at\n"
 "[..., j, l]): x0 (G, nx, L), Y (G, N, ny, L), p (G L, np), dt (G L, 1) s; fills\n"
-"X (G, N, nx, L) and OUT (G, N, nout, L). Lane l of group g equals run() of that drive bit\n"
-"for bit. Arrays float64, C-contiguous, finite; X and OUT writable and sharing no memory\n"
+"X (G, N, nx, L) and OUT (G, N, nout, L). With `columns` (a sequence of C output indices):\n"
+"X (G, nx, L) receives the state after the last sample and OUT (G, N, C, L) those outputs\n"
+"only (less memory traffic). Lane l of group g equals run() of that drive bit for bit. Arrays float64, C-contiguous, finite; X and OUT writable and sharing no memory\n"
 "with each other or the inputs. ValueError when the observer has no lanes variant.\n"
 "Y, X and OUT starting on a 64-byte boundary run fastest (each row of L lanes is then\n"
 "whole cache lines: modelgen.runtime.aligned.aligned_empty).");
@@ -312,10 +313,51 @@ static int get_shaped(PyObject *obj, const char *arg, int ndim, const Py_ssize_t
     return 0;
 }
 
+/* The output indices of run_lanes' `columns` argument: a new int array (*n of them), or NULL
+ * with an exception. */
+static int *lanes_columns(PyObject *ocols, const mg_entry *e, int *n) {
+    PyObject *seq = PySequence_Fast(ocols, "argument 'columns' must be a sequence of output "
+                                           "indices");
+    if (!seq) return NULL;
+    Py_ssize_t count = PySequence_Fast_GET_SIZE(seq);
+    if (count < 1 || count > e->nout) {
+        Py_DECREF(seq);
+        PyErr_Format(PyExc_ValueError, "argument 'columns' must hold 1 to %d output indices, "
+                     "got %zd", e->nout, count);
+        return NULL;
+    }
+    int *cols = malloc((size_t)count * sizeof(int));
+    if (!cols) {
+        Py_DECREF(seq);
+        PyErr_NoMemory();
+        return NULL;
+    }
+    for (Py_ssize_t i = 0; i < count; ++i) {
+        long v = PyLong_AsLong(PySequence_Fast_GET_ITEM(seq, i));
+        if (v == -1 && PyErr_Occurred()) {
+            PyErr_Clear();
+            PyErr_Format(PyExc_TypeError, "columns[%zd] must be an integer", i);
+        } else if (v < 0 || v >= e->nout) {
+            PyErr_Format(PyExc_ValueError, "columns[%zd] = %ld is not an output index "
+                         "(0..%d)", i, v, e->nout - 1);
+        }
+        if (PyErr_Occurred()) {
+            free(cols);
+            Py_DECREF(seq);
+            return NULL;
+        }
+        cols[i] = (int)v;
+    }
+    Py_DECREF(seq);
+    *n = (int)count;
+    return cols;
+}
+
 static PyObject *core_run_lanes(PyObject *self, PyObject *args) {
-    PyObject *oname, *ox0, *oY, *op, *odt, *oX, *oOUT;
+    PyObject *oname, *ox0, *oY, *op, *odt, *oX, *oOUT, *ocols = Py_None;
     (void)self;
-    if (!PyArg_ParseTuple(args, "OOOOOOO:run_lanes", &oname, &ox0, &oY, &op, &odt, &oX, &oOUT))
+    if (!PyArg_ParseTuple(args, "OOOOOOO|O:run_lanes", &oname, &ox0, &oY, &op, &odt, &oX, &oOUT,
+                          &ocols))
         return NULL;
     const char *name = str_arg(oname, "name");
     const mg_entry *e = name ? find_entry(name) : NULL;
@@ -335,14 +377,18 @@ static PyObject *core_run_lanes(PyObject *self, PyObject *args) {
         return PyErr_Format(PyExc_ValueError, "argument 'Y' must be (G, N, %d, %zd): G >= 1 "
                             "groups of %zd drives, N >= 1 samples", e->ny, L, L);
     const Py_ssize_t D = G * L;
+    int ncols = 0, *cols = NULL;
+    if (ocols != Py_None && !(cols = lanes_columns(ocols, e, &ncols))) return NULL;
     Py_ssize_t s_x0[] = {G, e->nx, L}, s_Y[] = {G, N, e->ny, L}, s_p[] = {D, e->np};
     Py_ssize_t s_dt[] = {D, 1}, s_X[] = {G, N, e->nx, L}, s_OUT[] = {G, N, e->nout, L};
-    if (get_shaped(ox0, "x0", 3, s_x0, 0, &bx0)) return NULL;
+    Py_ssize_t s_Xlast[] = {G, e->nx, L}, s_SEL[] = {G, N, ncols, L};
+    if (get_shaped(ox0, "x0", 3, s_x0, 0, &bx0)) { free(cols); return NULL; }
     if (get_shaped(oY, "Y", 4, s_Y, 0, &bY)) goto r1;
     if (get_shaped(op, "p", 2, s_p, 0, &bp)) goto r2;
     if (get_shaped(odt, "dt", 2, s_dt, 0, &bdt)) goto r3;
-    if (get_shaped(oX, "X", 4, s_X, 1, &bX)) goto r4;
-    if (get_shaped(oOUT, "OUT", 4, s_OUT, 1, &bOUT)) goto r5;
+    if (cols ? get_shaped(oX, "X", 3, s_Xlast, 1, &bX) : get_shaped(oX, "X", 4, s_X, 1, &bX))
+        goto r4;
+    if (get_shaped(oOUT, "OUT", 4, cols ? s_SEL : s_OUT, 1, &bOUT)) goto r5;
     const double *dts = bdt.buf;
     for (Py_ssize_t d = 0; d < D; ++d)
         if (!(dts[d] > 0.0) || !isfinite(dts[d])) {
@@ -361,7 +407,7 @@ static PyObject *core_run_lanes(PyObject *self, PyObject *args) {
     {
         work_t m;
         if (work_alloc(e, &m)) goto r6;
-        size_t per_lane = (size_t)(2 * e->nx + e->ny + (e->nc > 0 ? e->nc : 1) + e->nout);
+        size_t per_lane = (size_t)(2 * e->nx + e->ny + (e->nc > 0 ? e->nc : 1) + 2 * e->nout);
         /* 64-byte aligned: every row of L lanes then starts a cache line (a vector split
          * across two lines costs the lanes about a quarter of their speed) */
         char *raw = calloc(per_lane * (size_t)L * (e->fast_f64 ? sizeof(double) : sizeof(float))
@@ -371,7 +417,7 @@ static PyObject *core_run_lanes(PyObject *self, PyObject *args) {
         if (buf) {
             Py_BEGIN_ALLOW_THREADS
             status = mg_lanes_run(e, &m, buf, G, N, bx0.buf, bY.buf, bp.buf, bdt.buf, bX.buf,
-                                  bOUT.buf);
+                                  bOUT.buf, cols, ncols);
             Py_END_ALLOW_THREADS
         }
         free(raw);
@@ -391,6 +437,7 @@ r2:
     PyBuffer_Release(&bY);
 r1:
     PyBuffer_Release(&bx0);
+    free(cols);
     if (PyErr_Occurred()) return NULL;
     Py_RETURN_NONE;
 }

@@ -17,6 +17,7 @@ import pytest
 
 import modelgen
 from modelgen.codegen.emit_lanes import LANES
+from modelgen.errors import DivergenceError
 from modelgen.estimation.observer import Observer
 from modelgen.observers.methods import METHODS, SCHEMES
 from modelgen.world.scenarios import SCENARIOS
@@ -66,6 +67,60 @@ def test_every_lane_equals_the_scalar_core(vehicle, precision):
                 for name, values in one.diagnostics.items():
                     np.testing.assert_array_equal(est.diagnostics[name], values)
                 assert est.metadata["design"] == one.metadata["design"]
+
+
+@pytest.mark.parametrize("vehicle", ["full_car", "half_tractor"])
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_road_only_lanes_equal_the_scalar_core(vehicle, precision):
+    """run_roads (the lanes writing the road, the residual and the last state only) gives
+    run(m).u bit for bit, latency removed likewise, for every observer; checked (the residual
+    read too) where run's check passes, and a divergence raises what run raises."""
+    ms = drives(vehicle)
+    for method in METHODS:
+        for scheme in SCHEMES:
+            obs = Observer(vehicle, method, scheme, precision=precision)
+            for m, road in zip(ms, obs.run_roads(ms, check=False), strict=True):
+                np.testing.assert_array_equal(road, obs.run(m, check=False).u,
+                                              err_msg=obs.core_name)
+            try:
+                expected = [obs.run(m).u for m in ms]
+            except DivergenceError as error:  # explicit smo1 on the tractor's drives
+                with pytest.raises(DivergenceError, match=str(error).split(" at sample")[0]):
+                    obs.run_roads(ms)
+                continue
+            for road, u in zip(obs.run_roads(ms), expected, strict=True):
+                np.testing.assert_array_equal(road, u, err_msg=f"{obs.core_name} checked")
+
+
+def test_run_lanes_with_columns_keeps_the_last_state_and_the_columns():
+    """The columns mode against the full mode of the same call: the selected outputs of every
+    sample and the last row of X."""
+    obs = Observer("full_car", "sta", "implicit")
+    core, name = obs.core, obs.core_name
+    info = core.info(name)
+    nx, ny, nout, L = info["nx"], info["ny"], info["nout"], info["lanes"]
+    rng = np.random.default_rng(5)
+    Y = np.ascontiguousarray(0.01 * rng.standard_normal((2, 40, ny, L)))
+    x0 = np.zeros((2, nx, L))
+    d = drives("full_car")[0]
+    design = obs._design_for(d, obs.measured(d))
+    p = np.tile(obs.parameter_vector(design["gains"], design["speed_mps"]), (2 * L, 1))
+    dt = np.full((2 * L, 1), 1e-3)
+    X, OUT = np.empty((2, 40, nx, L)), np.empty((2, 40, nout, L))
+    core.run_lanes(name, x0, Y, p, dt, X, OUT)
+    columns = [nout - 1, 0, 5, 5]  # any order, repeats allowed
+    X_last, SEL = np.empty((2, nx, L)), np.empty((2, 40, len(columns), L))
+    core.run_lanes(name, x0, Y, p, dt, X_last, SEL, columns)
+    np.testing.assert_array_equal(X_last, X[:, -1])
+    np.testing.assert_array_equal(SEL, OUT[:, :, columns])
+    with pytest.raises(ValueError, match="'X' must be float64 of shape \\(2, "):
+        core.run_lanes(name, x0, Y, p, dt, X, SEL, columns)
+    with pytest.raises(ValueError, match=f"columns\\[1\\] = {nout} is not an output index"):
+        core.run_lanes(name, x0, Y, p, dt, X_last, SEL, [0, nout, 1, 2])
+    with pytest.raises(ValueError, match="1 to"):
+        core.run_lanes(name, x0, Y, p, dt, X_last, SEL[:, :, :0], [])
+    with pytest.raises(TypeError, match="columns\\[0\\] must be an integer"):
+        core.run_lanes(name, x0, Y, p, dt, X_last, SEL, ["u", 1, 2, 3])
 
 
 def test_run_many_returns_views_and_keeps_the_order():

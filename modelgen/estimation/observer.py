@@ -34,7 +34,7 @@ from modelgen.estimation.gaps import (
     prediction,
     run_bridged,
 )
-from modelgen.estimation.latency import advance_stream, aligned, latency_s
+from modelgen.estimation.latency import advance_stream, advanced, aligned, latency_s
 from modelgen.estimation.noise import estimated_sigmas
 from modelgen.estimation.preprocess import checked_plan, measured_coordinates
 from modelgen.metrics.iso8608 import ROAD_CLASSES
@@ -398,22 +398,9 @@ class Observer:
         if not lanes:
             return [self.run(m, check=check) for m in measurements]
         out: list[Estimate | None] = [None] * len(measurements)
-        prepared = {}
-        for i, m in enumerate(measurements):
-            Y, sensors = self._measured(m)
-            if np.isnan(Y).any() or len(Y) == 0:
-                out[i] = self.run(m, check=check)
-                continue
-            design = self._design_for(m, Y)
-            p = self.parameter_vector(design["gains"], design["speed_mps"])
-            dt = self._sample_time(m, design)
-            prepared[i] = (check_measurements(self.layout, Y), sensors, design, p, dt)
-        order = sorted(prepared, key=lambda i: -len(prepared[i][0]))
-        for start in range(0, len(order), lanes):
-            group = order[start:start + lanes]
-            longest = len(prepared[group[0]][0])
-            filled = sum(len(prepared[i][0]) for i in group) / (longest * lanes)
-            if len(group) > 1 and filled >= LANES_MIN_FILL:
+        prepared = self._prepare_drives(measurements, out, check, lambda est: est)
+        for group, in_lanes in self._lane_groups(prepared, lanes):
+            if in_lanes:
                 runs = self._run_lanes([prepared[i] for i in group], lanes)
             else:
                 runs = [self.run_arrays(prepared[i][0], prepared[i][3], prepared[i][4])
@@ -423,11 +410,98 @@ class Observer:
                 out[i] = self._estimate(measurements[i], X, OUT, check, design, sensors)
         return out  # type: ignore[return-value]
 
-    def _run_lanes(self, drives: list[tuple[Any, ...]], lanes: int
-                   ) -> list[tuple[Array, Array]]:
+    def run_roads(self, measurements: Sequence[Measurement], check: bool = True
+                  ) -> list[Array]:
+        """The road under each tyre of several drives, by the SIMD lanes, nothing else kept.
+
+        :meth:`run_many` with the lanes writing only the road (and, when ``check``, the
+        residual the divergence check reads) per sample and the state once, at the end: per
+        sample-lane the memory traffic is y in and n_u (+ n_q) values out instead of every
+        state and output, which is what bounds :meth:`run_many` on long drives
+        (benchmarks/README.md). Each road equals ``run(m).u`` bit for bit (its latency
+        removed likewise); drives that :meth:`run_many` runs on the scalar core (gaps, short
+        groups) come from :meth:`run`.
+
+        Parameters
+        ----------
+        measurements : sequence of Measurement
+            Drives of this observer's vehicle, any lengths.
+        check : bool
+            Check every sample's residual and the final state for divergence (as :meth:`run`
+            checks the residual and every state).
+
+        Returns
+        -------
+        list of ndarray, (N_i, n_u) m
+            In the order given, one road per drive, in input order per row.
+        """
+        lanes = int(self.core.info(self.core_name).get("lanes") or 0)
+        if not lanes:
+            return [self.run(m, check=check).u for m in measurements]
+        out: list[Array | None] = [None] * len(measurements)
+        prepared = self._prepare_drives(measurements, out, check, lambda est: est.u)
+        starts = dict(zip([g for g, _ in self.layout.outputs], itertools.accumulate(
+            [len(names) for _, names in self.layout.outputs], initial=0), strict=False))
+        n_u, n_q = len(self.model.inputs), len(self.layout.coordinates)
+        columns = list(range(starts["u"], starts["u"] + n_u))
+        if check:
+            columns += range(starts["residual"], starts["residual"] + n_q)
+        for group, in_lanes in self._lane_groups(prepared, lanes):
+            if not in_lanes:
+                for i in group:
+                    out[i] = self.run(measurements[i], check=check).u
+                continue
+            runs = self._run_lanes([prepared[i] for i in group], lanes, columns)
+            for i, (x_last, SEL) in zip(group, runs, strict=True):
+                _, _, design, _, dt = prepared[i]
+                if check:
+                    check_divergence(self.layout, SEL[:, n_u:], np.empty((len(SEL), 0)), dt,
+                                     self.core_name)
+                    check_divergence(self.layout, np.zeros((1, n_q)), x_last[None], dt,
+                                     self.core_name, first_sample=len(SEL) - 1)
+                lat = latency_s(self.method, design["gains"])
+                u = SEL[:, :n_u]
+                out[i] = advanced(u, lat / float(design["dt"])) if self.align and lat > 0 \
+                    else u
+        return out  # type: ignore[return-value]
+
+    def _prepare_drives(self, measurements: Sequence[Measurement], out: list[Any],
+                        check: bool, keep: Callable[[Estimate], Any]
+                        ) -> dict[int, tuple[Any, ...]]:
+        """Per drive index: (Y, sensors, design, p, dt) for the lanes; a drive with gaps or
+        no samples is run by :meth:`run` now and ``keep`` of its estimate put in ``out``."""
+        prepared = {}
+        for i, m in enumerate(measurements):
+            Y, sensors = self._measured(m)
+            if np.isnan(Y).any() or len(Y) == 0:
+                out[i] = keep(self.run(m, check=check))
+                continue
+            design = self._design_for(m, Y)
+            p = self.parameter_vector(design["gains"], design["speed_mps"])
+            dt = self._sample_time(m, design)
+            prepared[i] = (check_measurements(self.layout, Y), sensors, design, p, dt)
+        return prepared
+
+    @staticmethod
+    def _lane_groups(prepared: Mapping[int, tuple[Any, ...]], lanes: int
+                     ) -> Iterator[tuple[list[int], bool]]:
+        """The drives, longest first, ``lanes`` at a time, and whether a group fills enough
+        of its lanes (:data:`LANES_MIN_FILL`) to run in them."""
+        order = sorted(prepared, key=lambda i: -len(prepared[i][0]))
+        for start in range(0, len(order), lanes):
+            group = order[start:start + lanes]
+            longest = len(prepared[group[0]][0])
+            filled = sum(len(prepared[i][0]) for i in group) / (longest * lanes)
+            yield group, len(group) > 1 and filled >= LANES_MIN_FILL
+
+    def _run_lanes(self, drives: list[tuple[Any, ...]], lanes: int,
+                   columns: list[int] | None = None) -> list[tuple[Array, Array]]:
         """States and outputs of up to ``lanes`` drives (Y, sensors, design, p, dt), the
         first the longest, by the lanes variant: views (N_i, n_x) and (N_i, n_out) into one
-        block in the lanes layout. Lanes past the drives repeat the last drive."""
+        block in the lanes layout; with ``columns`` (output indices), the state after the
+        drive's last sample (n_x,) and those outputs (N_i, len(columns)). Lanes past the
+        drives repeat the last drive; a shorter drive's lane is padded with its last sample,
+        and its final state is then the one after the padding, not after its own end."""
         n, ny = drives[0][0].shape
         padded = drives + [drives[-1]] * (lanes - len(drives))  # dropped afterwards
         Y = aligned_empty((1, n, ny, lanes))
@@ -438,6 +512,11 @@ class Observer:
         x0 = np.ascontiguousarray(np.stack([self.initial_state(d[0][0]) for d in padded]).T)
         p = np.ascontiguousarray(np.stack([np.asarray(d[3], np.float64) for d in padded]))
         dt = np.array([[d[4]] for d in padded], dtype=np.float64)
+        if columns is not None:
+            X = aligned_empty((1, self.layout.nx, lanes))
+            SEL = aligned_empty((1, n, len(columns), lanes))
+            self.core.run_lanes(self.core_name, x0[None], Y, p, dt, X, SEL, columns)
+            return [(X[0, :, k], SEL[0, :len(d[0]), :, k]) for k, d in enumerate(drives)]
         n_out = sum(len(names) for _, names in self.layout.outputs)
         X = aligned_empty((1, n, self.layout.nx, lanes))
         OUT = aligned_empty((1, n, n_out, lanes))
