@@ -9,6 +9,9 @@ running the same generated step function over the same samples are timed, each t
 ``extension_lanes``  ``modelgen._core.run_lanes`` over L drives of N / L samples (shifted copies
                      of the samples), ns per sample-lane, every state and output written: the
                      SIMD lanes variant a fleet batch runs (``Observer.run_many``).
+``extension_lanes_road``
+                     the same lanes writing only the road per sample and the state once at the
+                     end (``Observer.run_roads``), ns per sample-lane: under the memory cap.
 ``extension_run_cached``, ``extension_lanes_cached``
                      the same two over :data:`CACHED_SAMPLES` samples per drive, repeated, so
                      that every state and output stays in the cache: the arithmetic alone (the
@@ -359,7 +362,7 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
     X, OUT = np.empty((n, info["nx"])), np.empty((n, info["nout"]))
     ns: dict[str, float | None] = {"extension_run": np.inf, "c_loop": None,
                                    "c_loop_legacy": None, "c_loop_baseline": None,
-                                   "extension_lanes": None,
+                                   "extension_lanes": None, "extension_lanes_road": None,
                                    "extension_run_cached": None,
                                    "extension_lanes_cached": None}
     f = step_function(vehicle, method, scheme)
@@ -401,7 +404,8 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
         raise RuntimeError(f"{ob.core_name}: the C loop and the extension disagree")
     lanes = info.get("lanes", 0)
     if lanes:
-        ns["extension_lanes"] = _time_lanes(ob, info, Yn, p, dt, repeat)
+        ns["extension_lanes"], ns["extension_lanes_road"] = _time_lanes(ob, info, Yn, p, dt,
+                                                                        repeat)
         ns["extension_run_cached"], ns["extension_lanes_cached"] = _time_cached(
             ob, info, Yn, p, dt, repeat)
 
@@ -435,6 +439,7 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
                                             if ns["c_loop"] and ns["c_loop_baseline"]
                                             else None),
               "extension_vs_lanes": ext / ns["extension_lanes"] if lanes else None,
+              "extension_vs_lanes_road": ext / ns["extension_lanes_road"] if lanes else None,
               "extension_vs_lanes_cached": (ns["extension_run_cached"]
                                             / ns["extension_lanes_cached"] if lanes else None),
               "casadi_vm_vs_extension": ns["casadi_vm"] / ext,
@@ -469,24 +474,36 @@ def _lanes_block(ob: Any, info: dict[str, Any], drives: list[np.ndarray], p: np.
 
 
 def _time_lanes(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt: float,
-                repeat: int) -> float:
+                repeat: int) -> tuple[float, float]:
     """Best of ``repeat`` run_lanes over L drives of len(Y) // L samples (shifted copies of Y),
-    ns per sample-lane; lane 0 (the first rows of Y) must equal the scalar run's bits."""
+    ns per sample-lane, writing every state and output, then writing the road only (the u
+    outputs and the last state); lane 0 (the first rows of Y) must equal the scalar run's
+    bits in both."""
     lanes = info["lanes"]
     n = len(Y) // lanes
     shift = max(1, n // lanes)
     drives = [np.roll(Y[:n], -k * shift, axis=0) for k in range(lanes)]
     x0, Yl, P, DT, Xl, OUTl = _lanes_block(ob, info, drives, p, dt)
-    best = np.inf
-    for _ in range(repeat):
+    from modelgen.runtime.aligned import aligned_empty
+
+    n_u = len(ob.layout.inputs)
+    road = list(range(n_u, 2 * n_u))  # the outputs are zeta, then u
+    X_last, U = aligned_empty((1, info["nx"], lanes)), aligned_empty((1, n, n_u, lanes))
+    U.fill(0.0)
+    best = best_road = np.inf
+    for _ in range(repeat):  # alternating, so that both see the same machine state
         best = min(best, _best(lambda: ob.core.run_lanes(ob.core_name, x0, Yl, P, DT, Xl, OUTl),
                                1))
+        best_road = min(best_road, _best(lambda: ob.core.run_lanes(
+            ob.core_name, x0, Yl, P, DT, X_last, U, road), 1))
     Xs, OUTs = np.empty((n, info["nx"])), np.empty((n, info["nout"]))
     ob.core.run(ob.core_name, x0[0, :, 0].copy(), np.ascontiguousarray(drives[0]), p, dt, Xs,
                 OUTs)
-    if not (np.array_equal(Xs, Xl[0, :, :, 0]) and np.array_equal(OUTs, OUTl[0, :, :, 0])):
+    if not (np.array_equal(Xs, Xl[0, :, :, 0]) and np.array_equal(OUTs, OUTl[0, :, :, 0])
+            and np.array_equal(OUTs[:, road], U[0, :, :, 0])
+            and np.array_equal(Xs[-1], X_last[0, :, 0])):
         raise RuntimeError(f"{ob.core_name}: the lanes and the scalar core disagree")
-    return best / (lanes * n) * 1e9
+    return best / (lanes * n) * 1e9, best_road / (lanes * n) * 1e9
 
 
 def _time_cached(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt: float,
@@ -658,13 +675,14 @@ def table(results: dict[str, Any]) -> str:
     """The results as an aligned text table, with the goals below."""
     with_base = any(r["ns_per_sample"].get("c_loop_baseline")
                     for r in results["observers"].values())
-    cols = ("extension_run", "extension_lanes", "extension_run_cached",
+    cols = ("extension_run", "extension_lanes", "extension_lanes_road", "extension_run_cached",
             "extension_lanes_cached", "c_loop", "c_loop_legacy",
             *(("c_loop_baseline",) if with_base else ()), "casadi_vm", "numpy_oracle",
             "python_step")
     head = (f"{'observer':20s}" + "".join(f"{c.replace('extension_', 'ext_'):>16s}"
                                           for c in cols)
-            + f"{'ops':>7s}{'ext/C':>8s}{'legacy/C':>9s}{'ext/lanes':>10s}{'cached':>8s}"
+            + f"{'ops':>7s}{'ext/C':>8s}{'legacy/C':>9s}{'ext/lanes':>10s}{'ext/road':>9s}"
+            f"{'cached':>8s}"
             f"{'floor':>7s}{'memory':>7s}{'VM/ext':>8s}{'oracle/ext':>11s}")
     lines = [f"modelgen bench speed: {results['vehicle']}, ns per sample "
              f"({results['samples']} samples; VM {results['vm_samples']}, oracle "
@@ -677,10 +695,12 @@ def table(results: dict[str, Any]) -> str:
             f"{'n/a':>8s}"
         legacy = q.get("c_loop_legacy_vs_c_loop")
         lanes, cached = q.get("extension_vs_lanes"), q.get("extension_vs_lanes_cached")
+        road = q.get("extension_vs_lanes_road")
         floor, memory = r["lanes"].get("floor_ns"), r["lanes"].get("memory_floor_ns")
         lines.append(f"{name:20s}{cells}{r['ops_per_step']:7d}{c_ratio}"
                      + (f"{legacy:9.2f}" if legacy else f"{'n/a':>9s}")
                      + (f"{lanes:10.2f}" if lanes else f"{'n/a':>10s}")
+                     + (f"{road:9.2f}" if road else f"{'n/a':>9s}")
                      + (f"{cached:8.2f}" if cached else f"{'n/a':>8s}")
                      + (f"{floor:7.1f}" if floor is not None else f"{'n/a':>7s}")
                      + (f"{memory:7.1f}" if memory is not None else f"{'n/a':>7s}")
@@ -691,6 +711,7 @@ def table(results: dict[str, Any]) -> str:
         lines.append(f"lanes: L = {first['L']} per call ({results.get('precision', 'f64')}), "
                      f"{first['isa']}; "
                      "ext_lanes in ns per sample-lane, every state and output written "
+                     "(_road: the road only) "
                      f"(_cached: {CACHED_SAMPLES} samples per drive, in cache); floor: the "
                      "lanes' divides and roots, memory: their writes at "
                      f"{first.get('write_bandwidth_gb_s', 0.0):.1f} GB/s (ns per sample-lane)")
