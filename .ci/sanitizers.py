@@ -39,6 +39,7 @@ for method in ("smo1", "sta", "hosm", "hosm-model"):
         obs = Observer("quarter_car", method, precision=precision)
         obs.run(meas, check=False)
         obs.run_many(pieces, check=False)
+        obs.run_roads(pieces)  # the lanes writing selected outputs and the last state
 print("drive done")
 """
 
@@ -64,7 +65,10 @@ def run_asan(module_dir: Path) -> int:
             "'tests/test_extension.py', 'tests/test_core_vs_oracle.py', "
             "'tests/test_fuzz.py::test_core_refuses_shared_memory', "
             "'tests/test_lanes.py::test_every_lane_equals_the_scalar_core', "
-            "'tests/test_lanes.py::test_run_lanes_refuses_bad_arguments']))")
+            "'tests/test_lanes.py::test_run_lanes_refuses_bad_arguments', "
+            "'tests/test_lanes.py::test_road_only_lanes_equal_the_scalar_core', "
+            "'tests/test_lanes.py::test_run_lanes_with_columns_keeps_the_last_state_and_the_"
+            "columns']))")
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env)
     print(f"sanitizers: ASan+UBSan test run exit {done.returncode}")
     return done.returncode
