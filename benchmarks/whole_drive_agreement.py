@@ -15,6 +15,7 @@ import sys
 
 import numpy as np
 
+from modelgen.codegen.verify import channel_errors
 from modelgen.estimation.observer import Observer
 from modelgen.model.library import VEHICLES
 from modelgen.observers.methods import METHODS, SCHEMES
@@ -22,15 +23,6 @@ from modelgen.observers.oracle import run_oracle
 from modelgen.world.scenarios import SCENARIOS
 
 OUTPUTS = ("zeta", "u", "q_hat", "qd_hat", "residual", "w_hat", "injection")
-
-
-def relative_difference(a: np.ndarray, b: np.ndarray) -> float:
-    """max over channels of max|a - b| / max|b| (inf where b is zero and a is not)."""
-    scale = np.abs(b).max(axis=0)
-    diff = np.abs(a - b).max(axis=0)
-    ratio = np.where(scale > 0, diff / np.where(scale > 0, scale, 1.0),
-                     np.where(diff > 0, np.inf, 0.0))
-    return float(ratio.max())
 
 
 def main() -> None:
@@ -57,8 +49,8 @@ def main() -> None:
                 road = slice(n_u, 2 * n_u)  # outputs: zeta, then u
                 f32_mm = float(np.abs(OUT32[:, road] - OUT[:, road]).max() * 1e3)
                 print(f"{vehicle} {method}-{scheme}: {len(Y)} samples, outputs "
-                      f"{relative_difference(OUT, outputs):.2e}, states "
-                      f"{relative_difference(X, ref['states']):.2e}; f32 vs f64 road "
+                      f"{channel_errors(OUT, outputs).max():.2e}, states "
+                      f"{channel_errors(X, ref['states']).max():.2e}; f32 vs f64 road "
                       f"{f32_mm:.4f} mm", flush=True)
 
 
