@@ -128,8 +128,8 @@ def test_estimate_tracks_the_true_road(drive):
 
 
 def test_mdf4_measurement_gives_the_same_estimate(drive):
-    """MDF4 stores float64 samples and the CSV writes %.17g: both read back the same numbers,
-    so the estimates are equal bit for bit."""
+    """MDF4 stores float64 samples and the CSV their shortest round-trip text: both read back
+    the same numbers, so the estimates are equal bit for bit."""
     a = read_measurement_csv(drive / "e.csv")
     b = read_measurement_csv(drive / "e_mf4.csv")
     np.testing.assert_array_equal(a.time, b.time)

@@ -83,11 +83,10 @@ def test_csv_writer_failure_keeps_old_file(tmp_path, monkeypatch):
     target = tmp_path / "m.csv"
     target.write_text("old")
 
-    def broken_savetxt(handle, data, **kwargs):
-        handle.write("0,1,2\n")
+    def broken_rows(data):  # the disk fills while the rows are produced
         raise OSError("no space left on device")
 
-    monkeypatch.setattr(mcsv.np, "savetxt", broken_savetxt)
+    monkeypatch.setattr(mcsv, "_format_rows", broken_rows)
     t = np.arange(3.0)
     with pytest.raises(OSError, match="no space"):
         mcsv.write_measurement_csv(target, t, {"speed_mps": t}, force=True)

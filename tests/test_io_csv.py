@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import io
+
 import numpy as np
 import pytest
 
@@ -10,6 +12,7 @@ from modelgen.io.atomic import OutputExistsError
 from modelgen.io.csv import (
     UNIT_SUFFIXES,
     Table,
+    iter_measurement_csv,
     read_measurement_csv,
     require_channels,
     split_unit,
@@ -45,7 +48,7 @@ def test_round_trip_is_bit_exact(tmp_path, measurement):
     meta = {"vehicle": "quarter_car", "scenario": "iso_c", "seed": 42, "sample_rate_hz": 1000}
     path = write_measurement_csv(tmp_path / "m.csv", time, channels, meta)
     table = read_measurement_csv(path)
-    # bit-exact: %.17g is repr-exact for float64, including -0.0 and subnormals
+    # bit-exact: the shortest round-trip text, including -0.0, subnormals and 1e+-300
     assert table.time.tobytes() == time.tobytes()
     assert list(table.columns) == list(channels)
     for name, values in channels.items():
@@ -54,6 +57,54 @@ def test_round_trip_is_bit_exact(tmp_path, measurement):
     t, cols, md = table
     assert t is table.time and cols is table.columns and md is table.metadata
     assert table.unit("acc_body_z_mps2") == "m/s^2" and table["time_s"] is table.time
+
+
+def _digits(text):
+    """The significant digits of a number's text (no sign, point, exponent or padding)."""
+    mantissa = text.lower().split("e")[0].lstrip("-").replace(".", "")
+    return mantissa.strip("0")
+
+
+def test_every_written_cell_is_its_value_as_python_reads_it(tmp_path, measurement):
+    """Python's own float parser (an independent reference) reads every cell of the written
+    text back to the array's exact value, NaN gaps as NaN, and no cell carries more significant
+    digits than repr's shortest round-trip text: the writer neither rounds nor pads."""
+    time, channels = measurement
+    channels = dict(channels)
+    gap = channels["z_body_m"].copy()
+    gap[10:15] = np.nan
+    channels["z_body_m"] = gap
+    path = write_measurement_csv(tmp_path / "m.csv", time, channels)
+    lines = path.read_text().splitlines()
+    header = next(i for i, line in enumerate(lines) if line.startswith("time_s"))
+    rows = [line.split(",") for line in lines[header + 1:]]
+    columns = [time, *channels.values()]
+    assert len(rows) == len(time)
+    for j, values in enumerate(columns):
+        cells = [row[j] for row in rows]
+        parsed = np.array([float(c) for c in cells])
+        assert parsed.tobytes() == values.tobytes() or (
+            np.array_equal(np.isnan(parsed), np.isnan(values))
+            and parsed[~np.isnan(values)].tobytes() == values[~np.isnan(values)].tobytes()), j
+        assert all(len(_digits(c)) <= len(_digits(repr(float(v))))
+                   for c, v in zip(cells, values, strict=True)), j
+    assert rows[10][1] == "nan"
+
+
+def test_hand_written_text_reads_as_numpy_reads_it(tmp_path):
+    """Hand-written text (blanks and tabs around numbers, CRLF line ends, signs, exponent and
+    positional forms) reads, whole and chunk by chunk, to the values numpy's parser (the
+    reference) gives for the same rows."""
+    rows = ["0.0 , 0.1 , 20", "\t1e-3,-2.5E-7, +20.0", "0.002,1e300 ,20.", "3e-3,.5,2e1"]
+    text = HEADER + "\r\n".join(rows) + "\r\n"
+    values = np.loadtxt(io.StringIO("\n".join(rows)), delimiter=",", comments=None)
+    path = _write(tmp_path, text)
+    table = read_measurement_csv(path)
+    assert table.time.tobytes() == values[:, 0].tobytes()
+    assert table.columns["z_body_m"].tobytes() == values[:, 1].tobytes()
+    chunks = list(iter_measurement_csv(path, 2))
+    assert np.concatenate([c.columns["z_body_m"] for c in chunks]).tobytes() == \
+        values[:, 1].tobytes()
 
 
 def test_refuses_existing_file(tmp_path, measurement):

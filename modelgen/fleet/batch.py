@@ -147,12 +147,20 @@ def _execute(plan: list[tuple[Any, ...]], workers: int, scheduler: str | None,
     from concurrent.futures import ProcessPoolExecutor
     from concurrent.futures import as_completed as done_first
 
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with ProcessPoolExecutor(max_workers=workers, initializer=_one_thread_each) as pool:
         futures = [pool.submit(_task, *args) for args in plan]
         for k, fut in enumerate(done_first(futures), 1):
             yield fut.result()
             if progress:
                 progress(k, total)
+
+
+def _one_thread_each() -> None:
+    """A pool worker parses and formats CSV on its own thread: the workers already use the
+    cores, and Arrow's thread pool in each would only contend for them."""
+    import pyarrow
+
+    pyarrow.set_cpu_count(1)
 
 
 def default_workers() -> int:

@@ -17,7 +17,12 @@ The schema (documented in ``docs/formats.md``)::
   without them reads (a constant speed is then stated when it is loaded as a measurement).
 * Every cell is a finite number, except that a sensor channel may hold ``nan`` (a gap: samples
   the logger lost, which the estimators bridge); time increases strictly. Numbers are written
-  with ``%.17g``, so a write/read round trip is bit-exact.
+  as the shortest text that reads back to the same float64 (Arrow's writer: ``0.1``,
+  ``1e-05``, ``-0``, ``nan``), so a write/read round trip is bit-exact.
+
+Rows are parsed and formatted by Arrow's CSV reader and writer (correctly rounded both ways,
+several times faster than NumPy's text routines). Rows Arrow refuses go through
+``numpy.loadtxt`` and the checks that name the line and the column at fault.
 """
 
 from __future__ import annotations
@@ -30,6 +35,8 @@ from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pa_csv
 
 from modelgen.errors import DataError, SpecError
 from modelgen.io.atomic import atomic_open
@@ -52,6 +59,9 @@ TIME_COLUMN = "time_s"
 POSITION_CHANNELS = ("lat", "lon")
 FORMAT_TAG = "modelgen.measurement/1"
 _TRAVEL_COLUMNS = ("speed_mps", "distance_m")
+#: Rows formatted per call of Arrow's writer: bounds the text held in memory (about 20 bytes a
+#: value) while keeping the per-call overhead negligible.
+WRITE_BLOCK_ROWS = 65_536
 
 
 @dataclass
@@ -198,15 +208,12 @@ def read_measurement_csv(path: str | os.PathLike[str]) -> Table:
         cell, non-finite run, time not strictly increasing; the message names file and line.
     """
     where = f"{path}: "
-    lines = _text(path, where).splitlines()
-    metadata, names, i = _read_header(iter(lines), where)
-    rows = lines[i + 1:]
-    while rows and not rows[-1].strip():
-        rows.pop()
-    first = i + 2
+    text = io.StringIO(_text(path, where))
+    metadata, names, i = _read_header(text, where)
+    rows = text.read().rstrip()  # trailing blank lines end the file
     if not rows:
         raise DataError(f"{where}no data rows after the header (line {i + 1})")
-    return _table(rows, names, first, where, metadata, str(path))
+    return _table(rows, names, i + 2, where, metadata, str(path))
 
 
 def _text(path: str | os.PathLike[str], where: str) -> str:
@@ -243,23 +250,71 @@ def _read_header(lines: Iterator[str], where: str) -> tuple[dict[str, str], list
     return metadata, names, i
 
 
-def _table(rows: list[str], names: list[str], first: int, where: str,
+def _table(text: str, names: list[str], first: int, where: str,
            metadata: dict[str, str], source: str) -> Table:
-    """The rows (line ``first`` onward) as a Table, every value checked."""
-    blank = next((k for k, row in enumerate(rows) if not row.strip()), None)
-    if blank is not None:
-        raise DataError(f"{where}line {first + blank} is empty; expected {len(names)} fields")
-    try:
-        data = np.loadtxt(io.StringIO("\n".join(rows)), delimiter=",", dtype=np.float64,
-                          ndmin=2, comments=None)
-        if data.shape[1] != len(names):
-            raise ValueError("column count")
-    except ValueError:
-        _locate_parse_error(rows, names, first, where)
+    """The rows in ``text`` (line ``first`` onward) as a Table, every value checked."""
+    data = _parse_fast(text, len(names))
+    if data is None:
+        data = _parse_slow(text, names, first, where)
     _check_values(data, names, first, where)
     columns = {n: np.ascontiguousarray(data[:, j]) for j, n in enumerate(names) if n != TIME_COLUMN}
     time = np.ascontiguousarray(data[:, names.index(TIME_COLUMN)])
     return Table(time, columns, metadata, source=source)
+
+
+def _parse_fast(text: str, width: int) -> np.ndarray | None:
+    """Rows of ``width`` comma-separated numbers as an (n, width) float64 array by Arrow's
+    reader, or None when it refuses them (a ragged row, an empty cell, a word): then the
+    caller's slow path reads or explains them. No cell becomes a null
+    (``nan`` is a value, an empty cell an error), no quotes, no empty lines skipped, so Arrow
+    accepts a subset of what ``loadtxt`` accepts, with the same values."""
+    names = [f"c{j}" for j in range(width)]
+    try:
+        table = pa_csv.read_csv(
+            pa.py_buffer(text.encode("utf-8")),
+            read_options=pa_csv.ReadOptions(column_names=names),
+            parse_options=pa_csv.ParseOptions(quote_char=False, ignore_empty_lines=False),
+            convert_options=pa_csv.ConvertOptions(
+                column_types=dict.fromkeys(names, pa.float64()), null_values=[],
+                strings_can_be_null=False, quoted_strings_can_be_null=False))
+    except (pa.ArrowInvalid, pa.ArrowTypeError):
+        return None
+    data = np.empty((table.num_rows, width))
+    for j, column in enumerate(table.columns):
+        data[:, j] = column.to_numpy()
+    return data
+
+
+def _parse_slow(text: str, names: list[str], first: int, where: str) -> np.ndarray:
+    """The rows Arrow refused, by ``numpy.loadtxt``, or the DataError naming the first empty
+    line, ragged row or cell that is not a number."""
+    rows = text.splitlines()
+    blank = next((k for k, row in enumerate(rows) if not row.strip()), None)
+    if blank is not None:
+        raise DataError(f"{where}line {first + blank} is empty; expected {len(names)} fields")
+    try:
+        data = np.loadtxt(io.StringIO(text), delimiter=",", dtype=np.float64, ndmin=2,
+                          comments=None)
+        if data.shape[1] != len(names):
+            raise ValueError("column count")
+    except ValueError:
+        _locate_parse_error(rows, names, first, where)
+    return data
+
+
+def _format_rows(data: np.ndarray) -> str:
+    """Rows of an (n, m) float64 array as CSV text, each number the shortest text that reads
+    back to the same float64 (Arrow's writer), ``nan`` for NaN; one line per row."""
+    out = []
+    for start in range(0, len(data), WRITE_BLOCK_ROWS):
+        block = data[start:start + WRITE_BLOCK_ROWS]
+        table = pa.table([pa.array(block[:, j]) for j in range(block.shape[1])],
+                         names=[f"c{j}" for j in range(block.shape[1])])
+        sink = pa.BufferOutputStream()
+        pa_csv.write_csv(table, sink, pa_csv.WriteOptions(include_header=False,
+                                                          quoting_style="none"))
+        out.append(sink.getvalue().to_pybytes().decode("ascii"))
+    return "".join(out)
 
 
 def iter_measurement_csv(path: str | os.PathLike[str], chunk_rows: int) -> Iterator[Table]:
@@ -284,13 +339,13 @@ def _chunks(path: str | os.PathLike[str], chunk_rows: int, where: str) -> Iterat
         metadata, names, i = _read_header(fh, where)
         first, previous, pending = i + 2, None, None
         while True:
-            rows = [r.rstrip("\n") for r in islice(fh, chunk_rows)]
+            rows = list(islice(fh, chunk_rows))
             full = len(rows) == chunk_rows
             if not full:
-                while rows and not rows[-1].strip():
+                while rows and not rows[-1].strip():  # trailing blank lines end the file
                     rows.pop()
             if rows:
-                table = _table(rows, names, first, where, metadata, str(path))
+                table = _table("".join(rows), names, first, where, metadata, str(path))
                 if previous is not None and not table.time[0] > previous:
                     raise DataError(f"{where}time is not strictly increasing at line {first} "
                                     f"({float(table.time[0])!r} s after {previous!r} s); sort "
@@ -339,14 +394,14 @@ def write_csv_rows(handle: IO[str], time: np.ndarray, channels: Mapping[str, np.
     t = np.asarray(time, dtype=np.float64)
     data = np.column_stack([t] + [np.asarray(channels[n], dtype=np.float64) for n in names[1:]])
     _check_values(data, names, first, where, "sample")
-    np.savetxt(handle, data, fmt="%.17g", delimiter=",")
+    handle.write(_format_rows(data))
 
 
 def write_measurement_csv(path: str | os.PathLike[str], time: np.ndarray,
                           channels: Mapping[str, np.ndarray],
                           metadata: Mapping[str, object] | None = None, *,
                           force: bool = False) -> Path:
-    """Write a measurement CSV atomically (bit-exact ``%.17g`` numbers).
+    """Write a measurement CSV atomically (bit-exact shortest round-trip numbers).
 
     Parameters
     ----------
@@ -385,5 +440,5 @@ def write_measurement_csv(path: str | os.PathLike[str], time: np.ndarray,
     header = csv_header(names, metadata, where)
     with atomic_open(path, "w", force=force) as handle:
         handle.write(header)
-        np.savetxt(handle, data, fmt="%.17g", delimiter=",")
+        handle.write(_format_rows(data))
     return Path(path)
