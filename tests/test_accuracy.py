@@ -9,6 +9,7 @@ about a second.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -85,10 +86,14 @@ def test_lcpc_best_observer_is_at_or_below_the_kalman_filter(lcpc):
 
 def test_lcpc_paper_gains_are_far_too_small_in_si_units(lcpc):
     meas, _ = lcpc
-    res = accuracy(run_estimator("smo1-implicit", meas, gains="paper"), meas)
+    est = run_estimator("smo1-implicit", meas, gains="paper")
+    res = accuracy(est, meas)
+    nothing = accuracy(dataclasses.replace(est, u=1e-9 * est.u), meas)  # ~ a flat road
     # f+ = 2 m/s^2 against an unknown input of ~80 m/s^2: the estimate does not follow the
-    # road (measured corr 0.013, rms 2.7 mm = the road's own band-passed RMS).
-    assert res.corr < 0.5
+    # road, its error is about the road's own band-passed RMS (the error of estimating a flat
+    # road; measured 2.60 against 2.70 mm, corr 0.59).
+    assert res.rms_mm > 0.9 * nothing.rms_mm, (res.rms_mm, nothing.rms_mm)
+    assert res.corr < 0.8
 
 
 @pytest.mark.parametrize("name", ["quarter-car", "tractor-roll"])

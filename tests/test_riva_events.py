@@ -4,8 +4,9 @@
 The file holds the filtered profile and the golden car's body acceleration over it from
 RIVA's own simulation: our truth simulator reproduces that acceleration (an independent
 check of the model and the data), then the estimators recover the road from the simulated
-sensors. Figures (band-passed RMS mm beyond the first 5 m, seed 1): paper suite sta-implicit
-0.851, smo1-implicit 0.873 (1.99 and 1.79 with the latency kept), akf 2.08, akf-rts 0.43;
+sensors. Figures (band-passed RMS mm beyond the first 5 m, seed 1): paper suite smo1-implicit
+0.728, sta-implicit 0.808 (0.873 and 0.851 before the model's acceleration was taken at
+mid-step, docs/observers.md), akf 2.08, akf-rts 0.43;
 the instrumented suite's accelerometers need longer than 50 m for the integrators' high-pass
 to settle (about 3 mm for every estimator).
 """

@@ -26,8 +26,10 @@ The prediction, for the state x_{k-1} after sample k-1 (blocks of the method's c
 * explicit schemes compare y_k with the position block at k: y = x1;
 * implicit schemes compare y_k with the one-step prediction: y = x1 + dt x2 (smo1), with
   + dt^2 z2 for the differentiators (hosm, hosm-model), and for the model-based implicit steps
-  (sta, hosm-model), whose prediction holds dt^2 f(y, x2) with f = -M^-1 (B x2 + K y), the
-  linear solve (I + dt^2 M^-1 K) y = x1 + dt x2 (+ dt^2 z2) - dt^2 M^-1 B x2.
+  (sta, hosm-model), whose prediction holds dt^2 f(p, x2) with f = -M^-1 (B x2 + K p) at the
+  position p = y + c dt x2 (c = -1/2 for sta, whose step takes f at mid-step; 0 for
+  hosm-model), the linear solve
+  (I + dt^2 M^-1 K) y = x1 + dt x2 (+ dt^2 z2) - dt^2 M^-1 (B + c dt K) x2.
 
 The same function drives the compiled core and the NumPy oracle, so both bridge a gap with the
 same arithmetic.
@@ -51,8 +53,9 @@ SETTLE_S = 0.5
 #: the road error is back below 0.01 mm 100-150 samples after a 50 ms gap at 1 kHz).
 RECOVER_S = 0.15
 BRIDGES = ("interpolate", "predict")
-#: Implicit methods whose output error contains the model's acceleration f(y, rate).
-MODEL_IN_PREDICTION = frozenset({"sta", "hosm-model"})
+#: Implicit methods whose output error contains the model's acceleration f(p, rate), and the
+#: c of its position p = y + c dt x2 (the mid-step position for sta).
+MODEL_IN_PREDICTION = {"sta": -0.5, "hosm-model": 0.0}
 
 
 @dataclass(frozen=True)
@@ -148,8 +151,9 @@ def prediction(method: str, scheme: str, x: Array, n: int, dt: float, M: Array, 
         a = a + dt * dt * x[2 * n:3 * n]
     if method not in MODEL_IN_PREDICTION:
         return a
+    lead = MODEL_IN_PREDICTION[method] * dt
     Minv = np.linalg.inv(M)
-    rhs = a - dt * dt * (Minv @ (B @ x2))
+    rhs = a - dt * dt * (Minv @ (B @ x2 + lead * (K @ x2)))
     return np.linalg.solve(np.eye(n) + dt * dt * (Minv @ K), rhs)
 
 

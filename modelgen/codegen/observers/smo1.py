@@ -40,7 +40,8 @@ def build(T: ModelTerms, scheme: str, s: dict[str, Any], g: dict[str, Any], y: A
         E1n = ca.fmax(E1, ca.if_else(ca.fabs(w1) <= dt * L1, 1.0, 0.0))
         s1fn = lowpass(s1f, s1, tau, dt)
         x2t = x2 + E1n * L1 * s1fn
-        f = T.known_acceleration(y, x2t)
+        vm = 0.5 * (x2 + x2t)
+        f = T.known_acceleration(y - (0.5 * dt) * vm, vm)  # at mid-step, as the oracle
         w2 = x2t - x2 - dt * f
         s2 = saturate(w2 / (dt * L2))
         injection = E1n * L2 * s2

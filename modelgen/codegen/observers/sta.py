@@ -20,8 +20,8 @@ def build(T: ModelTerms, scheme: str, s: dict[str, Any], g: dict[str, Any], y: A
     """One step of the observer (see :class:`~modelgen.observers.methods.Step`)."""
     x1, x2, wf = s["x1"], s["x2"], s["w_f"]
     lam, alpha = g["lambda"], g["alpha"]
-    f = T.known_acceleration(y, x2)
     if scheme == "explicit":
+        f = T.known_acceleration(y, x2)
         e = y - x1
         sg = ca.sign(e)
         v = alpha * sg
@@ -29,6 +29,7 @@ def build(T: ModelTerms, scheme: str, s: dict[str, Any], g: dict[str, Any], y: A
                "x2": x2 + dt * (f + v), "w_f": lowpass(wf, v, g["tau_eq"], dt)}
         shown = {"q_hat": x1, "qd_hat": x2, "w_hat": wf}
     else:
+        f = T.known_acceleration(y - (0.5 * dt) * x2, x2)  # the position at mid-step, as the oracle
         w = y - x1 - dt * x2 - dt * dt * f
         h = dt * dt * alpha
         sel = saturate(w / h)

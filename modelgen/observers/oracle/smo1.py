@@ -92,11 +92,19 @@ def implicit(s: dict[str, Array], g: dict, y: Array, dt: float, mats: ModelMatri
                       E1_k = max(E1, 1 if |w1| <= dt * L1 else 0)   (projection not saturated)
                       s1f_k = a * s1f + (1 - a) * s1
         second stage: x2t = x2 + E1_k * L1 * s1f_k                   (x2_tilde, fixed)
-                      f = f(y_k, x2t)
+                      vm = (x2 + x2t) / 2,  f = f(y_k - dt vm / 2, vm)   (at mid-step)
                       w2 = x2t - x2 - dt * f
                       s2 = sat(w2 / (dt * L2))
                       x2_k = x2 + dt * (f + E1_k * L2 * s2)
                       s2f_k = a * s2f + (1 - a) * E1_k * s2
+
+    The model's acceleration is taken at mid-step: the second stage's injection compares the
+    rate's backward difference (x2t - x2) / dt, which is the acceleration at t_k - dt / 2, with
+    f, so f at t_k (the position y_k) would leave an error of dt / 2 times the rate of change
+    of f in the unknown input, largest at wheel hop where the tyre force changes fastest. The
+    mid-step position comes from the rate, not from x1, which is far from y_{k-1} before the
+    first stage slides. Measured on the quarter car noise-free: 0.27 -> 0.16 mm band-passed RMS
+    (an error that halved with dt).
 
     s1 and s2 are already the (continuous, non-chattering) equivalent values of the signs; they
     are still passed through the same low-pass, so that tau_eq means the same in both schemes.
@@ -112,7 +120,8 @@ def implicit(s: dict[str, Array], g: dict, y: Array, dt: float, mats: ModelMatri
     E1 = np.maximum(s["E1"], np.where(np.abs(w1) <= dt * L1, 1.0, 0.0))
     s1_f = lowpass(s["s1_f"], s1, a)
     x2t = s["x2"] + E1 * L1 * s1_f
-    f = drift(mats, y, x2t)
+    vm = 0.5 * (s["x2"] + x2t)
+    f = drift(mats, y - (0.5 * dt) * vm, vm)  # at mid-step (docstring)
     w2 = x2t - s["x2"] - dt * f
     s2 = sat(w2 / (dt * L2))
     v = E1 * L2 * s2

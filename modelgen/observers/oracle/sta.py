@@ -89,7 +89,10 @@ def implicit(s: dict[str, Array], g: dict, y: Array, dt: float, mats: ModelMatri
 
     Following the implicit discretization of set-valued sliding-mode terms of B. Brogliato,
     A. Polyakov and D. Efimov, IEEE TAC 65(8), 2020: the injections are taken at the new error
-    e = y_k - x1_k with s in Sign(e), and f at the old rate, f = f(y_k, x2_{k-1}). Substituting
+    e = y_k - x1_k with s in Sign(e), and f at the old rate and the mid-step position,
+    f = f(y_k - dt x2_{k-1} / 2, x2_{k-1}) (the injection is a second difference centred half
+    a step back: f at y_k would put dt / 2 times the rate of change of f into the unknown
+    input; quarter car noise-free 0.29 -> 0.21 mm). Substituting
     x2_k = x2 + dt (f + alpha s) into x1_k = x1 + dt (x2_k + lambda |e|^(1/2) s) gives
 
         w = y_k - x1 - dt * x2 - dt * dt * f
@@ -103,7 +106,7 @@ def implicit(s: dict[str, Array], g: dict, y: Array, dt: float, mats: ModelMatri
     zeta = (M wf_k)[rows], injection = alpha s.
     """
     a = lowpass_coefficient(dt, g["tau_eq"])
-    f = drift(mats, y, s["x2"])
+    f = drift(mats, y - (0.5 * dt) * s["x2"], s["x2"])  # the position at mid-step (docstring)
     w = y - s["x1"] - dt * s["x2"] - dt * dt * f
     e, sel = sta_projection(w, dt, g["lambda"], g["alpha"])
     v = g["alpha"] * sel
