@@ -211,3 +211,79 @@ def test_a_calibration_gives_the_estimate_of_the_true_vehicle():
 
     assert err(told) <= 1.05 * err(true_vehicle)
     assert err(meas) > 1.5 * err(true_vehicle)  # the data sheet's cost, for scale
+
+
+def test_displacement_sensors_get_a_band_their_noise_allows():
+    """The `paper` suite measures displacements: differentiated twice, their noise swamps the
+    body's q'' above a few Hz and biases the equation-error fit low (errors in variables). The
+    automatic band stops below that; the suspension of every corner then comes out as the
+    truth's up to the scale (the data sheet's body mass), within 1 %, where the fixed 0.5-20 Hz
+    band is off by more than 5 % on some damper."""
+    from modelgen.analysis.bench.robustness import COMBINED
+    from modelgen.identification.fit import road_free_rows
+    from modelgen.identification.motion import noise_limited_band
+
+    meas = scenario("lcpc-plates", length_m=600.0, perturb=dict(COMBINED)).simulate()
+    model = load_model("full_car")
+    start = model.load_parameters("passenger")
+    truth = meas.metadata["param_values"]
+    scale = start.values["m"] / truth["m"]  # the fit's scale: the body mass it is given
+    band = noise_limited_band([meas], start, road_free_rows(model))
+    assert band[0] == 0.5 and band[1] < 10.0, band
+    springs = [f"{kind}_{i}" for kind in ("k", "B") for i in range(1, 5)]
+
+    def worst(res):
+        return max(abs(res.params.values[n] / (scale * truth[n]) - 1.0) for n in springs)
+
+    auto = identify_drives([meas], model, start, bootstrap=0)
+    fixed = identify_drives([meas], model, start, band=(0.5, 20.0), bootstrap=0)
+    assert set(springs) <= set(auto.free)
+    assert worst(auto) < 0.01, worst(auto)
+    assert worst(fixed) > 0.05, worst(fixed)
+
+
+def test_accelerometers_keep_the_widest_band(drive):
+    """Integrated accelerometers (the `instrumented` suite) carry little noise into q'': the
+    automatic band is the widest, 0.5-20 Hz."""
+    from modelgen.identification.fit import road_free_rows
+    from modelgen.identification.motion import UPPER_EDGES_HZ, noise_limited_band
+
+    model = load_model("quarter_car")
+    band = noise_limited_band([drive], model.load_parameters("passenger"),
+                              road_free_rows(model))
+    assert band == (0.5, UPPER_EDGES_HZ[0])
+
+
+def test_cli_estimate_self_identify_recovers_a_worn_vehicle(tmp_path, capsys):
+    """A vehicle far from its data sheet (the combined mismatch), `paper` sensors: `estimate
+    --self-identify` identifies the suspension on the drive itself and estimates with it. The
+    road error (against the simulated truth) falls by more than a third (measured on 1000 m:
+    0.33 -> 0.18 mm for sta-implicit), and the header records the identified values, which
+    match the truth up to the body-mass scale."""
+    from modelgen.analysis.bench.robustness import COMBINED
+    from modelgen.analysis.evaluation import accuracy
+    from modelgen.cli import main
+    from modelgen.estimation.estimate_files import load_estimate
+    from modelgen.io.csv import read_measurement_csv
+    from modelgen.io.metadata import decode_metadata
+    from modelgen.world.measurement_files import load_measurement, true_road
+
+    meas_path = tmp_path / "worn.csv"
+    perturb = ",".join(f"{k}={v}" for k, v in COMBINED.items())
+    assert main(["simulate", "--scenario", "lcpc-plates", "--length", "800", "--perturb",
+                 perturb, "--out", str(meas_path)]) == 0
+    errors = {}
+    for flag in ([], ["--self-identify"]):
+        out = tmp_path / f"est{len(flag)}.csv"
+        assert main(["estimate", str(meas_path), *flag, "--out", str(out)]) == 0
+        est, _ = load_estimate(out)
+        truth_u = true_road(meas_path, load_model("full_car").inputs)
+        errors[bool(flag)] = accuracy(est, load_measurement(meas_path), truth_u=truth_u).rms_mm
+    assert errors[True] < 0.67 * errors[False], errors
+    meta = decode_metadata(read_measurement_csv(tmp_path / "est1.csv").metadata)
+    record = meta["self_identified"]
+    truth = load_measurement(meas_path).metadata["param_values"]
+    scale = 1.0 / COMBINED["body_mass"]
+    for name in ("k_1", "B_1", "k_4", "B_4"):
+        assert record["values"][name] == pytest.approx(scale * truth[name], rel=0.02), name
+    assert record["validation"] > 0.99 and "band 0.5-" in record["method"]

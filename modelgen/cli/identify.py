@@ -36,7 +36,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "sensors or displacements), or spectral: one acceleration channel's spectrum "
                    "on an unknown ISO 8608 road (a quarter car with a body accelerometer)")
     p.add_argument("--band", metavar="LOW,HIGH",
-                   help="frequency band of the fit in Hz (default 0.5,20; spectral 0.5,30)")
+                   help="frequency band of the fit in Hz (default: from 0.5 Hz to the highest of "
+                   "20, 14, 10, 7, 5, 3.5, 2.5 Hz at which the sensor noise differentiated into "
+                   "the body's accelerations stays below 0.1 %% of them; spectral 0.5,30)")
     p.add_argument("--bootstrap", type=int, default=200,
                    help="bootstrap replicates for the 95 %% intervals (default 200)")
     p.add_argument("--out", type=Path, required=True, help="the identified parameter TOML")
@@ -79,7 +81,8 @@ def run(args: argparse.Namespace) -> int:
     roads = None
     if args.road is not None:
         roads = [_known_road(args.road, m, model, start) for m in drives]
-    result = identify_drives(drives, model, start, free, roads, _band(args.band or "0.5,20"),
+    result = identify_drives(drives, model, start, free, roads,
+                             _band(args.band) if args.band else None,
                              bootstrap=args.bootstrap, verbose=args.ipopt, progress=log.info)
     write_parameter_toml(args.out, result, model, args.force)
     if args.json:

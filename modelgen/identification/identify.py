@@ -27,7 +27,7 @@ with the parameters fitted on the rest.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -38,15 +38,18 @@ from modelgen.identification.fit import (
     RHO_BOUNDS,
     FitProblem,
     build_problem,
+    road_free_rows,
     row_weights,
     solve,
 )
-from modelgen.identification.motion import DEFAULT_BAND_HZ, Motion, drive_motion
+from modelgen.identification.motion import Motion, drive_motion, noise_limited_band
 from modelgen.model.parameters import ParameterSet
 from modelgen.model.perturbation import parameter_group
 from modelgen.model.vehicle import VehicleModel
 
 Array = NDArray[np.float64]
+#: The lower edge of the known-road wheel stage's band, Hz (:func:`identify_drives`).
+WHEEL_LOW_HZ = 2.0
 #: Units of the parameters a fit may free by default (geometry and speed stay given).
 PHYSICAL_UNITS = ("kg", "kg*m^2", "N/m", "N*s/m", "N*m/rad", "N*m*s/rad")
 IDENTIFIABLE_RATIO = 1e-8
@@ -283,7 +286,7 @@ def _validation(problem: FitProblem, blocks: list[Array], n_q: int) -> float:
 
 def identify_drives(measurements: Sequence[Any], model: VehicleModel, start: ParameterSet,
                     free: Sequence[str] | None = None, roads: Sequence[Array] | None = None,
-                    band: tuple[float, float] = DEFAULT_BAND_HZ,
+                    band: tuple[float, float] | None = None,
                     wheel_band: tuple[float, float] | None = None, **options: Any
                     ) -> Identified:
     """:func:`identify` on measurements, in stages, with the intervals widened by the band
@@ -292,12 +295,12 @@ def identify_drives(measurements: Sequence[Any], model: VehicleModel, start: Par
     With a known road the fit runs in two stages: first the road-free rows (what they
     identify, they identify best: the wheel rows' tyre forces are differences of large
     signals), then the wheel rows with the road for what only they hold (unsprung masses,
-    tyres), the first stage's values fixed, over ``wheel_band`` (default: from 2 Hz to the
-    band's upper edge). The tyre force k_t (u - z_w) multiplies every error of the
-    reconstructed wheel height by the tyre's stiffness, and the integrated accelerometer noise
-    in it grows as 1/f^2; the wheel hop that sets the wheel's parameters lives near 10-15 Hz.
-    Measured on the known-road benchmark: a 0.5 Hz edge leaves the unsprung masses and tyre
-    stiffness up to 3.2 % off, a 2 Hz edge 0.43 %.
+    tyres), the first stage's values fixed, over ``wheel_band`` (default: from
+    :data:`WHEEL_LOW_HZ` to the wheels' noise-limited edge). The tyre force k_t (u - z_w)
+    multiplies every error of the reconstructed wheel height by the tyre's stiffness, and the
+    integrated accelerometer noise in it grows as 1/f^2; the wheel hop that sets the wheel's
+    parameters lives near 10-15 Hz. Measured on the known-road benchmark: a 0.5 Hz edge
+    leaves the unsprung masses and tyre stiffness up to 3.2 % off, a 2 Hz edge 0.43 %.
 
     The bootstrap sees the random error only. What the linear equations leave out (the
     nonlinear kinematics, errors in the regressors from sensor noise) depends on the band, so
@@ -309,15 +312,22 @@ def identify_drives(measurements: Sequence[Any], model: VehicleModel, start: Par
     measurements : sequence of Measurement, of one vehicle
     roads : sequence of (N_i, n_u) arrays (m), optional
         The known road under each tyre of every drive.
-    band : (low, high) Hz
+    band : (low, high) Hz, optional
+        Default: from 0.5 Hz to the highest edge at which the sensor noise differentiated
+        into the body's q'' stays negligible (:func:`~modelgen.identification.motion.
+        noise_limited_band`): 20 Hz for integrated accelerometers, 5 Hz for the `paper`
+        suite's displacement sensors on lcpc-plates.
     options : passed to :func:`identify`
     """
     if roads is not None and len(roads) != len(measurements):
         raise SpecError(f"{len(roads)} known roads for {len(measurements)} drives")
+    if band is None:
+        band = noise_limited_band(measurements, start, road_free_rows(model))
     motions = {b: [drive_motion(m, start, b) for m in measurements]
                for b in (band, (band[0], band[1] / 2.0))}
     first = identify(motions[band], model, start, free, **options)
     _widen(first, model, start, motions[(band[0], band[1] / 2.0)], None)
+    first = replace(first, method=f"{first.method}; band {band[0]:g}-{band[1]:g} Hz")
     if roads is None:
         return first
     wanted = default_free(model, True) if free is None else list(free)
@@ -325,7 +335,8 @@ def identify_drives(measurements: Sequence[Any], model: VehicleModel, start: Par
     if not rest:
         return first
     wheel_rows = tuple(model.wheel_rows)
-    wb = (2.0, band[1]) if wheel_band is None else wheel_band
+    wb = noise_limited_band(measurements, start, wheel_rows, WHEEL_LOW_HZ) \
+        if wheel_band is None else wheel_band
     bands = (wb, (wb[0], wb[1] / 2.0))
     with_road = {b: [drive_motion(m, first.params, b, r)
                      for m, r in zip(measurements, roads, strict=True)] for b in bands}
@@ -334,7 +345,8 @@ def identify_drives(measurements: Sequence[Any], model: VehicleModel, start: Par
     return Identified(second.params, first.free + second.free, {**first.ci95, **second.ci95},
                       min(first.validation, second.validation),
                       {n: w for n, w in second.not_identifiable.items()},
-                      f"{first.method}; then the wheel rows with the known road",
+                      f"{first.method}; then the wheel rows with the known road, "
+                      f"{wb[0]:g}-{wb[1]:g} Hz",
                       second.sources, {"road-free rows": first.solver,
                                        "wheel rows": second.solver})
 

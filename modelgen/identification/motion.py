@@ -13,6 +13,7 @@ derivatives are five-point central differences (:func:`derivatives`).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +29,21 @@ from modelgen.model.parameters import ParameterSet
 Array = NDArray[np.float64]
 DEFAULT_BAND_HZ = (0.5, 20.0)
 EDGE_S = 1.0  # dropped at each end: the zero-phase filter's start-up
+#: The upper band edges an automatic band tries, highest first (:func:`noise_limited_band`).
+UPPER_EDGES_HZ = (20.0, 14.0, 10.0, 7.0, 5.0, 3.5, 2.5)
+#: The largest share of an excited coordinate's band-limited q'' variance its differentiated
+#: sensor noise may take. Noise in the regressors biases an equation-error fit towards zero by
+#: about that share (errors in variables): measured on lcpc-plates' `paper` suite, where the
+#: body coordinates' share is 5-18 % at 20 Hz, 0.3-1.1 % at 10 Hz and 0.02-0.04 % at 5 Hz,
+#: the suspension came out 13-25 %, 1.5-2.7 % and 0.1-0.6 % low.
+NOISE_SHARE = 1e-3
+#: A coordinate whose q'' is at least this share noise even at the lowest edge is not excited
+#: (a yaw no sensor sees): it does not limit the band.
+UNEXCITED_SHARE = 0.5
+#: Seconds of each drive (from its middle) the band choice looks at: noise and excitation are
+#: properties of the sensors and the road class, so a long drive need not be filtered seven
+#: times whole.
+BAND_PROBE_S = 120.0
 
 
 @dataclass(frozen=True)
@@ -121,3 +137,56 @@ def drive_motion(meas: object, params: ParameterSet, band: tuple[float, float] =
     keep = slice(edge, -edge)
     return Motion(q[keep], qd[keep], qdd[keep], u, ud,
                   str(meas.metadata.get("source") or meas.metadata.get("scenario", "drive")), dt)
+
+
+def noise_limited_band(measurements: Sequence[object], params: ParameterSet,
+                       coordinates: Sequence[int], low: float = DEFAULT_BAND_HZ[0]
+                       ) -> tuple[float, float]:
+    """The band (``low``, high) Hz whose upper edge is the highest of :data:`UPPER_EDGES_HZ`
+    at which the sensor noise differentiated into q'' stays below :data:`NOISE_SHARE` of the
+    band-limited q'' of every excited coordinate in ``coordinates`` (indices into q), on every
+    drive.
+
+    The noise of each coordinate is estimated from the data
+    (:func:`~modelgen.estimation.noise.estimated_sigmas`: white noise of displacement
+    sensors; coordinates integrated from accelerometers come out nearly noise-free, so they
+    keep the widest band) and its share in q'' measured by passing unit white noise through
+    the same band-pass and differences, over at most :data:`BAND_PROBE_S` from the middle of
+    each drive. Edges above 0.4 x the sample rate are skipped; when no edge qualifies, the
+    lowest.
+    """
+    from modelgen.estimation.noise import estimated_sigmas
+
+    edges = [f for f in UPPER_EDGES_HZ if f > 2.0 * low]
+    for meas in measurements:
+        dt = float(meas.dt)  # type: ignore[attr-defined]
+        edges = [f for f in edges if f < 0.4 / dt]
+    if not edges:
+        raise SpecError(f"no upper band edge among {UPPER_EDGES_HZ} Hz above twice the lower "
+                        f"edge {low:g} Hz and below 0.4 x the sample rate")
+    worst = np.zeros(len(edges))
+    for meas in measurements:
+        model = vehicle_of(meas)
+        dt = float(meas.dt)  # type: ignore[attr-defined]
+        whole = interpolated_measurement(meas)
+        q = measured_coordinates(whole, model, params)[:, list(coordinates)]
+        probe = int(round(BAND_PROBE_S / dt))
+        if len(q) > probe:
+            start = (len(q) - probe) // 2
+            q = q[start:start + probe]
+        edge = int(round(EDGE_S / dt))
+        if len(q) <= 2 * edge + 8:
+            continue  # too short to judge: drive_motion refuses it with the reason
+        sigma = estimated_sigmas(q)
+        white = np.random.default_rng(0).standard_normal(min(len(q), 200_000))
+        shares = []
+        for high in edges:
+            keep = slice(edge, -edge)
+            signal = derivatives(_bandpassed(q, dt, (low, high)), dt)[1][keep].var(axis=0)
+            unit = derivatives(_bandpassed(white, dt, (low, high)), dt)[1][keep].var()
+            with np.errstate(divide="ignore", invalid="ignore"):
+                shares.append(np.where(signal > 0, sigma**2 * unit / signal, np.inf))
+        excited = shares[-1] < UNEXCITED_SHARE
+        worst = np.maximum(worst, [float(np.max(s[excited], initial=0.0)) for s in shares])
+    chosen = next((f for f, w in zip(edges, worst, strict=True) if w <= NOISE_SHARE), edges[-1])
+    return (float(low), float(chosen))

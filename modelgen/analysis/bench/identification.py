@@ -2,7 +2,8 @@
 
 Per seed the full car's suspension stiffness and damping (with ``--known-road`` also the
 unsprung masses and tyre stiffness) are perturbed by factors drawn uniformly in
-[1 - spread, 1 + spread]; the vehicle drives an ISO 8608 road with the ``instrumented`` suite;
+[1 - spread, 1 + spread]; the vehicle drives an ISO 8608 road with the ``instrumented`` suite
+(``--sensors``: another suite, e.g. ``paper``'s displacement sensors);
 :func:`modelgen.identification.identify.identify_drives` starts from the nominal set. Reported:
 each seed's largest relative error over the perturbed parameters, how many of them fall inside
 their 95 % interval, and the validation score. Figures are one run's benchmark results.
@@ -66,8 +67,8 @@ def run_car1(seed: int, road_class: str, length_m: float) -> dict[str, Any]:
 PERTURBED_KNOWN_ROAD = PERTURBED + ("unsprung_mass", "tyre_stiffness")
 
 
-def run_seed(seed: int, length_m: float, spread: float, known_road: bool, road_class: str
-             ) -> dict[str, Any]:
+def run_seed(seed: int, length_m: float, spread: float, known_road: bool, road_class: str,
+             sensors: str = "instrumented") -> dict[str, Any]:
     """One seed's figures."""
     import numpy as np
 
@@ -82,7 +83,7 @@ def run_seed(seed: int, length_m: float, spread: float, known_road: bool, road_c
     groups = PERTURBED_KNOWN_ROAD if known_road else PERTURBED
     names = [n for g in groups for n in matching(model.parameters, g)]
     factors = {n: float(rng.uniform(1 - spread, 1 + spread)) for n in names}
-    sc = scenario("lcpc-plates", seed=seed, sensors="instrumented", perturb=factors)
+    sc = scenario("lcpc-plates", seed=seed, sensors=sensors, perturb=factors)
     if not known_road:
         sc = replace(sc, length_m=length_m, road_class=road_class, obstacles=())
     meas = sc.simulate()
@@ -91,7 +92,8 @@ def run_seed(seed: int, length_m: float, spread: float, known_road: bool, road_c
                           bootstrap=100)
     errors = {n: res.params.values[n] / truth[n] - 1.0 for n in names if n in res.free}
     inside = [n for n in errors if res.ci95[n][0] <= truth[n] <= res.ci95[n][1]]
-    return {"seed": seed, "max_error_pct": 100 * max(abs(e) for e in errors.values()),
+    return {"seed": seed, "band": res.method.rsplit("band ", 1)[-1],
+            "max_error_pct": 100 * max(abs(e) for e in errors.values()),
             "errors_pct": {n: 100 * e for n, e in errors.items()},
             "inside": len(inside), "of": len(errors), "validation": res.validation,
             "not_identified": sorted(set(names) - set(res.free))}
@@ -110,6 +112,8 @@ def register(suites: argparse._SubParsersAction) -> None:
     p.add_argument("--spread", type=float, default=0.25,
                    help="perturbation factor range 1 +- spread (default 0.25)")
     p.add_argument("--class", dest="road_class", default="C", help="ISO 8608 class (default C)")
+    p.add_argument("--sensors", default="instrumented",
+                   help="sensor suite of the drives (default instrumented)")
     p.add_argument("--known-road", action="store_true",
                    help="drive over lcpc-plates and give the fit the road")
     p.add_argument("--body-accelerometer", action="store_true",
@@ -126,20 +130,21 @@ def run(args: argparse.Namespace) -> int:
     seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
     if args.body_accelerometer:
         return _run_car1(args, seeds)
-    rows = [run_seed(s, args.length, args.spread, args.known_road, args.road_class)
-            for s in progress(seeds, "seeds")]
+    rows = [run_seed(s, args.length, args.spread, args.known_road, args.road_class,
+                     args.sensors) for s in progress(seeds, "seeds")]
     covered = sum(r["inside"] == r["of"] for r in rows)
     if args.json:
-        print(json.dumps({"known_road": args.known_road, "seeds": rows,
+        print(json.dumps({"known_road": args.known_road, "sensors": args.sensors, "seeds": rows,
                           "seeds_all_inside": covered}, indent=2))
         return 0
     road = "known road (lcpc-plates)" if args.known_road else \
         f"unknown class {args.road_class} road, {args.length:g} m"
-    print(f"# identification: full car, instrumented, {road}, perturbation "
+    print(f"# identification: full car, {args.sensors}, {road}, perturbation "
           f"+-{100 * args.spread:g} %")
     for r in rows:
         print(f"seed {r['seed']:>3}  max error {r['max_error_pct']:6.3f} %  truth inside 95 % "
-              f"interval {r['inside']}/{r['of']}  validation {r['validation']:.6f}"
+              f"interval {r['inside']}/{r['of']}  validation {r['validation']:.6f}  "
+              f"band {r['band']}"
               + (f"  not identified: {', '.join(r['not_identified'])}"
                  if r["not_identified"] else ""))
     print(f"# seeds with every truth inside its interval: {covered}/{len(rows)}")
