@@ -66,6 +66,30 @@ def test_batch_equals_estimate_and_iri(drives, tmp_path):
     assert (out / "summary.csv").read_text().count("\n") == len(rows) + 1
 
 
+def test_self_identify_batch_equals_estimate_and_is_its_own_result(tmp_path):
+    """`batch --self-identify` writes `estimate --self-identify`'s file byte for byte (the
+    drive loaded whole), under a configuration digest of its own, and a drive too short to
+    identify from (the fit needs 25 s) is a failed row naming the option, not the end of the
+    batch."""
+    config = BatchConfig(self_identify=True)
+    assert config.digest() != BatchConfig().digest()
+    car, short = tmp_path / "car.csv", tmp_path / "short.csv"
+    assert main(["simulate", "--scenario", "lcpc-plates", "--length", "600", "--out",
+                 str(car)]) == 0
+    assert main(["simulate", "--scenario", "quarter-car", "--length", "200", "--out",
+                 str(short)]) == 0
+    out = tmp_path / "batch"
+    report = run_batch([car, short], config, out)
+    assert report.streamed == 0
+    assert [name for name, _ in report.failed] == ["short.csv"]
+    assert "--self-identify" in report.failed[0][1] and "25 s" in report.failed[0][1]
+    est_file = tmp_path / "car.est.csv"
+    assert main(["estimate", str(car), "--self-identify", "--out", str(est_file)]) == 0
+    ours = next((out / "estimates").glob("car-*.csv"))
+    assert ours.read_bytes() == est_file.read_bytes()
+    assert "# self_identified: " in est_file.read_text()
+
+
 def test_rerun_skips_and_the_cli_reports_the_failure(drives, tmp_path, capsys):
     out = tmp_path / "batch"
     assert main(["batch", str(drives / "*.csv"), "--out", str(out), "--workers", "2",

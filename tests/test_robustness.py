@@ -189,8 +189,11 @@ def test_gaps_are_refused_only_when_they_cannot_be_bridged(quarter_drive):
         gap_plan(Y, 1e-3)
 
 
-def test_prediction_zeroes_the_implicit_model_error():
-    """For the model-based implicit steps y solves y = a + dt^2 f(y, v): check the residual."""
+@pytest.mark.parametrize("method", ["hosm-model", "sta"])
+def test_prediction_zeroes_the_implicit_model_error(method):
+    """For the model-based implicit steps y solves y = a + dt^2 f(p, v), p the position the
+    step evaluates f at (y for hosm-model, the mid-step y - dt v / 2 for sta): check the
+    residual."""
     rng = np.random.default_rng(1)
     n, dt = 3, 1e-3
     M = np.diag(rng.uniform(1, 3, n))
@@ -198,10 +201,14 @@ def test_prediction_zeroes_the_implicit_model_error():
     K = K + K.T
     B = rng.uniform(0, 1e2, (n, n))
     x = rng.normal(size=3 * n)
-    y = prediction("hosm-model", "implicit", x, n, dt, M, B, K)
-    f = -np.linalg.solve(M, B @ x[n:2 * n] + K @ y)
-    np.testing.assert_allclose(y, x[:n] + dt * x[n:2 * n] + dt * dt * (x[2 * n:] + f),
-                               rtol=1e-13, atol=1e-15)
+    y = prediction(method, "implicit", x, n, dt, M, B, K)
+    x1, x2 = x[:n], x[n:2 * n]
+    if method == "sta":
+        a, p = x1 + dt * x2, y - 0.5 * dt * x2
+    else:
+        a, p = x1 + dt * x2 + dt * dt * x[2 * n:], y
+    f = -np.linalg.solve(M, B @ x2 + K @ p)
+    np.testing.assert_allclose(y, a + dt * dt * f, rtol=1e-13, atol=1e-15)
 
 
 def test_bench_robustness_runs_the_matrix(capsys):
@@ -273,3 +280,24 @@ def test_every_world_option_on_every_builtin_vehicle(vehicle):
         assert np.isfinite(est.u).all()
         # a sample is marked where a channel the observer uses was lost (rates are unused)
         assert not est.valid.all() and (~est.valid <= lost).all()
+
+
+def test_bench_robustness_self_identify_removes_the_damper_s_cost(capsys):
+    """With --self-identify each cell's observer is told the suspension identified on its own
+    drive: a 30 % weaker damper then costs at most 15 % over nominal, far less than told the
+    data sheet (the equation-error fit recovers the damping the truth drove with)."""
+    from modelgen.cli import main
+
+    def run(*extra):
+        assert main(["bench", "robustness", "--scenario", "quarter-car", "--length", "600",
+                     "--cells", "nominal,damping-30%", "--estimators", "smo1-implicit",
+                     "--json", *extra]) == 0
+        doc = json.loads(capsys.readouterr().out)
+        return {c: by["smo1-implicit"][0]["rms_mm"] for c, by in doc["results"].items()}, doc
+
+    sheet, _ = run()
+    told, doc = run("--self-identify")
+    assert doc["self_identify"] is True
+    cost_sheet = sheet["damping-30%"] / sheet["nominal"] - 1.0
+    cost_told = told["damping-30%"] / told["nominal"] - 1.0
+    assert cost_told <= 0.15 and cost_told < 0.5 * cost_sheet, (sheet, told)

@@ -40,6 +40,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--sensors", help="sensor file or suite describing the channels")
     p.add_argument("--speed", type=float, metavar="KMH",
                    help="constant speed in km/h for recordings without speed_mps/distance_m")
+    p.add_argument("--self-identify", action="store_true",
+                   help="as `estimate --self-identify`: each drive estimated with the "
+                   "suspension identified on that drive (drives are then loaded whole)")
     p.add_argument("--segment", type=float, default=100.0, metavar="M",
                    help="segment length of the summary in m (default 100)")
     p.add_argument("--chunk", type=float, default=10.0, metavar="S",
@@ -70,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     inputs = expand_inputs(args.inputs)
     config = BatchConfig(args.vehicle, args.params, args.sensors, args.estimator, args.scheme,
                          args.gains, args.road_class, args.precision, args.speed,
-                         float(args.segment), float(args.chunk))
+                         float(args.segment), float(args.chunk), args.self_identify)
     workers = args.workers or min(default_workers(), len(inputs))
     bar = None
     if not args.quiet and sys.stderr.isatty():

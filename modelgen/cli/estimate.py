@@ -6,6 +6,12 @@ import argparse
 import logging
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from modelgen.model.parameters import ParameterSet
+    from modelgen.model.vehicle import VehicleModel
+    from modelgen.world.measurement import Measurement
 
 log = logging.getLogger("modelgen")
 
@@ -28,6 +34,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "file's (a different vehicle file than the one simulated is refused)")
     p.add_argument("--params", help="parameter set name or TOML file (default: the one the "
                    "measurement file names)")
+    p.add_argument("--self-identify", action="store_true",
+                   help="first identify what the drive's road-free equations hold (suspension "
+                   "springs and dampers, body inertias, anti-roll bars: `modelgen identify` on "
+                   "this drive, its unknown road, the body mass of --params as the scale) and "
+                   "estimate with those values; they are recorded in the estimate's header")
     p.add_argument("--estimator", default="sta", choices=(*METHODS, *BASELINES),
                    help="an observer (with --scheme) or a baseline (default: sta)")
     p.add_argument("--observer", dest="estimator", choices=METHODS,
@@ -84,6 +95,9 @@ def run(args: argparse.Namespace) -> int:
     if args.sensors:
         meas = describe_channels(meas, model, args.sensors, where)
     params = recorded_parameters(meas.metadata, model, where, args.params)
+    identified = None
+    if args.self_identify:
+        params, identified = _self_identified(meas, model, params, where)
     baseline = args.estimator in BASELINES
     if args.causal and (baseline or args.baked or args.gains != "auto"):
         from modelgen.errors import SpecError
@@ -111,16 +125,39 @@ def run(args: argparse.Namespace) -> int:
             label = f"{args.estimator}-{args.scheme}{' causal' if args.causal else ''}"
     except DataError as exc:  # e.g. channels the estimator needs are missing: name the file
         raise DataError(f"{where}: {exc}") from None
+    if identified is not None:
+        est.metadata["self_identified"] = identified
     if args.score:
         est.metadata["sensor_gap"] = _score(est, meas, params, where, label).as_dict()
     save_estimate(args.out, est, model.coordinate_units, force=args.force,
                   coordinates=model.coordinates)
     named = meas.metadata.get("params") or meas.metadata.get("params_file")
-    log.info("parameters: %s (%s)%s", params.name, params.path, "" if args.params else
-             ", as the measurement file names" if named else
-             ", the vehicle's default (the measurement names none; pass --params)")
+    if identified is not None:
+        log.info("parameters: identified on the drive itself, starting from %s",
+                 identified["start"])
+    else:
+        log.info("parameters: %s (%s)%s", params.name, params.path, "" if args.params else
+                 ", as the measurement file names" if named else
+                 ", the vehicle's default (the measurement names none; pass --params)")
     log.info("wrote %s: %s on %d samples", args.out, label, len(meas))
     return 0
+
+
+def _self_identified(meas: Measurement, model: VehicleModel, params: ParameterSet, where: str
+                     ) -> tuple[ParameterSet, dict[str, Any]]:
+    """:func:`~modelgen.identification.self_identify.self_identified`, its failures naming the
+    file, each identified value logged against the start set."""
+    from modelgen.errors import DataError, SpecError
+    from modelgen.identification.self_identify import self_identified
+
+    try:
+        identified, record = self_identified(meas, model, params)
+    except (DataError, SpecError) as exc:
+        raise type(exc)(f"{where}: --self-identify: {exc}") from None
+    for name, value in record["values"].items():
+        log.info("self-identified %s = %.6g (%+.1f %% from %s)", name, value,
+                 100.0 * (value / params.values[name] - 1.0), params.name)
+    return identified, record
 
 
 def _score(est: object, meas: object, params: object, where: str, label: str) -> object:

@@ -28,6 +28,10 @@ class BatchConfig:
     chunk_s : float
         Seconds per piece when a drive is streamed (not in the digest: the results do not
         depend on it).
+    self_identify : bool
+        As ``estimate --self-identify``: each drive's estimators get the parameters identified
+        on that drive (the drive is then loaded whole). In the digest only when set, so the
+        digests of batches run before the option existed stay valid.
     """
 
     vehicle: str | None = None
@@ -41,9 +45,12 @@ class BatchConfig:
     speed_kmh: float | None = None
     segment_m: float = DEFAULT_SEGMENT_M
     chunk_s: float = 10.0
+    self_identify: bool = False
 
     def digest(self) -> str:
         """sha256 of the options and the modelgen version (16 hex digits)."""
-        options = {k: v for k, v in asdict(self).items() if k != "chunk_s"}  # same bits
+        options = {k: v for k, v in asdict(self).items()
+                   if k != "chunk_s"  # same bits
+                   and not (k == "self_identify" and not v)}
         text = json.dumps({**options, "modelgen": __version__}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]

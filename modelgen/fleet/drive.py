@@ -54,7 +54,8 @@ def process_drive(path: Path, digest: str, config: BatchConfig, estimate_path: P
 def _process(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResult:
     from modelgen.estimation.baselines import BASELINES
 
-    streamable = path.suffix.lower() == ".csv" and config.estimator not in BASELINES
+    streamable = path.suffix.lower() == ".csv" and config.estimator not in BASELINES \
+        and not config.self_identify  # the fit needs the whole drive
     if streamable:
         first = _first_piece(path, config)
         if first is not None:
@@ -148,6 +149,14 @@ def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResu
                         f"{MAX_WHOLE_SAMPLES} samples: split the file or use a CSV with direct "
                         "channels")
     meas, model, params = _setup(meas, where, config)
+    identified = None
+    if config.self_identify:
+        from modelgen.identification.self_identify import self_identified
+
+        try:
+            params, identified = self_identified(meas, model, params)
+        except ModelgenError as exc:
+            raise type(exc)(f"{where}: --self-identify: {exc}") from None
     try:
         if config.estimator in BASELINES:
             options = {} if config.estimator == "inertial" else {
@@ -157,6 +166,8 @@ def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResu
             est = _observer(model, params, config).run(meas)
     except DataError as exc:
         raise DataError(f"{where}: {exc}") from None
+    if identified is not None:
+        est.metadata["self_identified"] = identified
     save_estimate(out, est, model.coordinate_units, force=True, coordinates=model.coordinates)
     keep = _Accumulator(model, params, len(meas), config.segment_m)
     keep.add_position(meas)

@@ -41,11 +41,12 @@ class Cell:
         ``speed_profile``); ``faults`` and ``speed_profile`` may be callables of the scenario.
     what : str
         The change in words.
-    identified : {"", "unknown-road", "calibration"}
+    identified : {"", "unknown-road", "calibration", "self"}
         The estimators are told the parameters identified (:mod:`modelgen.identification`) on
         another drive of the same vehicle (seed + 100, the ``instrumented`` suite) instead of
         the data sheet: on an unknown road with the data sheet's body mass, or as a
-        calibration (the vehicle weighed: its body mass given; the drive's road known).
+        calibration (the vehicle weighed: its body mass given; the drive's road known); or
+        (``self``) on the drive itself, with its own sensors, on its unknown road.
     """
 
     name: str
@@ -73,6 +74,10 @@ def cells() -> list[Cell]:
              "the combined mismatch, estimators told the parameters identified on another "
              "drive of the vehicle (instrumented, unknown road, data-sheet body mass)",
              identified="unknown-road"),
+        Cell("combined+self", {"perturb": dict(COMBINED)},
+             "the combined mismatch, estimators told the parameters identified on the drive "
+             "itself (its own sensors, its unknown road, data-sheet body mass)",
+             identified="self"),
         Cell("combined+cal", {"perturb": dict(COMBINED)},
              "the combined mismatch, estimators told the parameters of a calibration: the "
              "vehicle weighed, one instrumented drive over a known road", identified="calibration"),
@@ -166,9 +171,11 @@ def is_causal(name: str) -> bool:
 
 
 def run_matrix(base: Any, seeds: Sequence[int], chosen: Sequence[Cell],
-               estimators: Sequence[str] | None = None, gains: str = "auto"
-               ) -> dict[str, Any]:
-    """Every estimator in every cell for every seed.
+               estimators: Sequence[str] | None = None, gains: str = "auto",
+               self_identify: bool = False) -> dict[str, Any]:
+    """Every estimator in every cell for every seed; with ``self_identify`` every cell's
+    estimators are told the parameters identified on the cell's drive itself (a cell with its
+    own identification keeps it).
 
     Returns
     -------
@@ -185,7 +192,9 @@ def run_matrix(base: Any, seeds: Sequence[int], chosen: Sequence[Cell],
         for cell in progress(chosen, f"cells, seed {seed}"):
             try:
                 meas = cell_scenario(replace(base, seed=seed), cell).simulate()
-                if cell.identified:
+                if cell.identified == "self" or (self_identify and not cell.identified):
+                    meas = told_identified(meas, meas)
+                elif cell.identified:
                     learn = replace(base, seed=seed + 100, sensors="instrumented")
                     meas = told_identified(meas, cell_scenario(learn, cell).simulate(),
                                            cell.identified)
@@ -200,8 +209,9 @@ def run_matrix(base: Any, seeds: Sequence[int], chosen: Sequence[Cell],
             for n in names:
                 results[cell.name].setdefault(n, []).append(score(n, meas, gains))
     return {"scenario": base.name, "sensors": str(base.sensors), "seeds": list(seeds),
-            "gains": gains, "cells": {c.name: c.what for c in chosen},
-            "estimators": names or [], "results": results}
+            "gains": gains, "self_identify": self_identify,
+            "cells": {c.name: c.what for c in chosen}, "estimators": names or [],
+            "results": results}
 
 
 def mean_of(entries: list[dict[str, Any]], key: str) -> float:
@@ -324,6 +334,10 @@ def register(suites: argparse._SubParsersAction) -> None:
                    + ", ".join(c.name for c in cells()).replace("%", "%%"))
     p.add_argument("--estimators", metavar="NAMES", help="comma-separated subset")
     p.add_argument("--gains", choices=("auto", "paper"), default="auto")
+    p.add_argument("--self-identify", action="store_true",
+                   help="tell the estimators of every cell the parameters `modelgen identify` "
+                   "finds on that drive itself (its own sensors, unknown road) instead of the "
+                   "data sheet")
     p.add_argument("--figure", metavar="PNG", help="write the heat map there")
     p.add_argument("--force", action="store_true", help="replace an existing --figure file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -362,7 +376,7 @@ def run(args: argparse.Namespace) -> int:
         base = replace(base, length_m=args.length)
     estimators = None if args.estimators is None else \
         [n.strip() for n in args.estimators.split(",") if n.strip()]
-    doc = run_matrix(base, seeds, chosen, estimators, args.gains)
+    doc = run_matrix(base, seeds, chosen, estimators, args.gains, args.self_identify)
     doc["summary"] = summary(doc)
     if args.figure:
         heat_map(doc, args.figure, args.force)
@@ -371,6 +385,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"# robustness: {doc['scenario']}, {doc['sensors']} sensors, seeds "
           f"{','.join(map(str, seeds))}, {args.gains} gains; band-passed RMS error (mm), "
-          "the estimators told the nominal vehicle")
+          "the estimators told " + ("the vehicle identified on each drive itself"
+                                    if args.self_identify else "the nominal vehicle"))
     print(table(doc))
     return 0
