@@ -143,7 +143,8 @@ def test_fault_handling(packages):
 def test_gaps_follow_the_python_mirror(packages, sensors):
     """Dropouts (NaN runs of 50 ms, and of 200 ms: a restart) in the package replayed on the
     host against the mirror's bridging: the road within 0.01 mm (band) and the same samples
-    flagged not valid; 50 ms dropouts every 5 s cost the paper suite under 15 % RMS."""
+    flagged not valid; 50 ms dropouts every 5 s cost the paper suite under 30 % RMS (causal:
+    no partner wheel's road from ahead, docs/robustness.md)."""
     from modelgen.analysis.evaluation import accuracy
     from modelgen.ecu.bridging import GapCounts
     from modelgen.ecu.mirror import EcuConfig, causal_estimate
@@ -186,8 +187,10 @@ def test_gaps_follow_the_python_mirror(packages, sensors):
         else:
             assert gaps["restarts_s"] == []
     if sensors == "paper":
-        # measured: +9.5 % (seven 50 ms dropouts in 31 s, every sample scored)
-        assert rms["50ms"] <= 1.15 * rms["clean"], rms
+        # measured: +20.4 %, 0.235 against 0.195 mm (seven 50 ms dropouts in 31 s, every
+        # sample scored; +9.5 % when the metric's record ends turned about the last sample,
+        # which inflated the clean drive's figure more)
+        assert rms["50ms"] <= 1.30 * rms["clean"], rms
 
 
 def test_step_masked_equals_a_missing_channel(packages, tmp_path):

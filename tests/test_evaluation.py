@@ -80,6 +80,47 @@ def test_out_of_band_error_is_removed(road, wavelength):
     # envelope's sidebands leak a little closer to the corners).
     assert res.rms_mm < 0.01 * raw
 
+def noise_bandwidth_rms(sigma: float) -> float:
+    """RMS (mm) of white noise of std sigma (m) through the metric's forward-backward
+    Butterworth: sigma sqrt(2 dx int |H|^4 df) over 0..Nyquist (Parseval)."""
+    dx = V * DT
+    sos = signal.butter(4, [1 / 50, 1 / 0.5], btype="bandpass", fs=1 / dx, output="sos")
+    f, h = signal.sosfreqz(sos, worN=2**16, fs=1 / dx)
+    return sigma * np.sqrt(2 * dx * np.trapezoid(np.abs(h) ** 4, f)) * 1e3
+
+
+@pytest.mark.parametrize("last", [0.0, 4.0])
+def test_white_noise_error_scores_its_in_band_share_whatever_its_last_sample(road, last):
+    """A noisy estimate's error ends on one noisy sample. Its band-passed RMS is the noise's
+    in-band share (Parseval on the filter's response), whether that last sample is ordinary
+    or four sigmas out: the record's extension must not turn it into a step that the 50 m
+    high-pass smears back over the last tens of metres (the reflection about the last sample
+    did: x2.1 at four sigmas on this 400 m path)."""
+    x, u = road
+    sigma = 1e-3
+    rms = []
+    for seed in range(4):
+        err = sigma * np.random.default_rng(seed).standard_normal(x.size)
+        err[-1] = last * sigma
+        rms.append(accuracy((u + err)[:, None], drive(u[:, None]), wheels=WHEEL,
+                            plates=[]).rms_mm)
+    # 300 m evaluated: the in-band share's own scatter is ~3 % per seed (about 600
+    # independent 0.5 m cells); the mean of four is within 5 %.
+    assert np.mean(rms) == pytest.approx(noise_bandwidth_rms(sigma), rel=0.05)
+
+
+def test_an_in_band_error_that_runs_to_the_end_is_measured(road):
+    """Turning the extension about a line over the last 5 m instead of the last sample keeps
+    an in-band error that lasts to the record's end (its RMS follows the filter response
+    within the few per cent the end's reflection adds)."""
+    x, u = road
+    err = 1e-3 * np.sin(2 * np.pi * x / 5.0 + 0.7)
+    res = accuracy((u + err)[:, None], drive(u[:, None]), wheels=WHEEL, plates=[])
+    sos = signal.butter(4, [1 / 50, 1 / 0.5], btype="bandpass", fs=1 / (V * DT), output="sos")
+    _, h = signal.sosfreqz(sos, worN=[1 / 5.0], fs=1 / (V * DT))
+    assert res.rms_mm == pytest.approx(1e-3 / np.sqrt(2) * abs(h[0]) ** 2 * 1e3, rel=0.05)
+
+
 
 def test_first_100_m_are_skipped(road):
     x, u = road

@@ -4,11 +4,14 @@
 The file holds the filtered profile and the golden car's body acceleration over it from
 RIVA's own simulation: our truth simulator reproduces that acceleration (an independent
 check of the model and the data), then the estimators recover the road from the simulated
-sensors. Figures (band-passed RMS mm beyond the first 5 m, seed 1): paper suite smo1-implicit
-0.728, sta-implicit 0.808 (0.873 and 0.851 before the model's acceleration was taken at
-mid-step, docs/observers.md), akf 2.08, akf-rts 0.43;
-the instrumented suite's accelerometers need longer than 50 m for the integrators' high-pass
-to settle (about 3 mm for every estimator).
+sensors. Figures (band-passed RMS mm beyond the first 5 m, seeds 1-3): paper suite
+smo1-implicit 0.213 / 0.210 / 0.210, sta-implicit 0.351 / 0.367 / 0.351, hosm-model-implicit
+1.9, akf 2.03, akf-rts 0.02-0.03 (before the metric's record ends turned about a line
+instead of the last sample, modelgen.analysis.evaluation, smo1-implicit read 0.728 / 0.399 /
+0.651: a 49 m record is short enough for its last, noisy sample to dominate); the issue's
+goal is 0.7 mm; the instrumented suite's accelerometers need longer than 50 m for the
+integrators' high-pass to settle (about 3.3 mm for the observers and the smoother; the
+inertial profiler, which high-passes its own profile, 0.06-0.42 mm).
 """
 
 from __future__ import annotations
@@ -55,7 +58,7 @@ def test_the_events_are_recovered_from_the_paper_suite(riva):
     best = min(accuracy(run_estimator(name, meas), meas, skip_m=5.0).rms_mm
                for name in ("smo1-implicit", "sta-implicit"))
     kalman = accuracy(run_estimator("akf", meas), meas, skip_m=5.0).rms_mm
-    assert best < 1.0 and best < 0.5 * kalman, (best, kalman)
+    assert best < 0.7 and best < 0.5 * kalman, (best, kalman)
 
 
 def test_the_instrumented_suite_is_estimated_without_failing(riva):

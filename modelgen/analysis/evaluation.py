@@ -13,7 +13,15 @@ Every metric is computed per wheel in the distance domain, along the wheel's own
    cosine over the run-in of 2 x 50 m before ``skip_m`` (so the filter neither starts on a
    kink at ``skip_m`` nor carries the estimators' start-up transients past it), the truth is
    filtered over the whole path, and the record is extended at both ends by a quadratic
-   continuation plus the odd reflection of the residual (no curvature kink).
+   continuation plus the odd reflection of the residual (no curvature kink) about the end
+   point of a line fitted to its last tenth of the longest wavelength (5 m). An estimate's
+   error is noise on a smooth part: reflected about its last sample, one noise draw offsets
+   the whole extension by twice its value, a step the 50 m high-pass smears back over the
+   last tens of metres (on the 49 m RIVA events road a 2.2 mm last-sample error made 0.73 mm
+   of a 0.22 mm RMS; lcpc-plates sta-implicit 0.099 for 0.084 mm over its first 400 m, where
+   the same drive 150 m longer, its end out of reach, gives 0.084; quarter-car sta-implicit
+   0.383 for 0.178). Truth and error are extended alike (a linear operation), so an estimate
+   that is a multiple of the truth scores exactly.
 3. ``band_db``: 10 log10(E_est / E_true) per waveband (PO 0.7-2.8 m, MO 2.8-11.3 m,
    GO 11.3-45 m by default), E the variance of the unfiltered profile in the band
    (:func:`modelgen.metrics.spectrum.waveband_energies`).
@@ -56,6 +64,7 @@ DEFAULT_SKIP_M = 100.0
 DEFAULT_BAND = (0.5, 50.0)
 PLATE_WINDOW_M = 1.0
 ABSOLUTE_SEGMENT_M = 100.0
+END_FIT_SHARE = 0.1  # of the longest wavelength: the line the record's ends turn about
 
 
 @dataclass(frozen=True)
@@ -176,13 +185,16 @@ def _crossings(plates: Sequence[Any], name: str, track: str) -> list[PlateCrossi
 def _bandpassed(x: Array, z: Array, band: tuple[float, float]) -> Array:
     """Zero-phase band-pass of a whole path (metrics.spectrum.bandpass) over the record
     extended at both ends by twice the longest wavelength
-    (:func:`modelgen.estimation.preprocess.extend_smoothly`), so that neither pass starts inside the
-    record nor on a curvature kink."""
+    (:func:`modelgen.estimation.preprocess.extend_smoothly`, turning about a line over
+    ``END_FIT_SHARE`` of the longest wavelength), so that neither pass starts inside the
+    record, on a curvature kink or on a step."""
     dx = float(x[1] - x[0])
     fit = min(x.size, int(np.ceil(3.0 * band[1] / dx)))
     pad = min(fit - 1, int(np.ceil(2.0 * band[1] / dx)))
+    ends = int(np.clip(round(END_FIT_SHARE * band[1] / dx), 2, fit))
     grid = x[0] + dx * np.arange(-pad, x.size + pad)
-    return bandpass(grid, extend_smoothly(z, pad, fit), band[0], band[1])[pad:pad + x.size]
+    return bandpass(grid, extend_smoothly(z, pad, fit, end_samples=ends), band[0],
+                    band[1])[pad:pad + x.size]
 
 
 def _wheel_metrics(x: Array, est: Array, true: Array, skip_m: float,

@@ -133,7 +133,8 @@ def _drift_removed(v: Array, dt: float, speed: float, longest_wave_m: float) -> 
     return np.column_stack(cols)
 
 
-def extend_smoothly(z: Array, pad: int, fit: int, reflection: str = "odd") -> Array:
+def extend_smoothly(z: Array, pad: int, fit: int, reflection: str = "odd",
+                    end_samples: int = 1) -> Array:
     """z (N,) extended by ``pad`` samples at both ends, for zero-phase filtering near the ends.
 
     At each end a quadratic is fitted by least squares over the last ``fit`` samples; the
@@ -148,7 +149,11 @@ def extend_smoothly(z: Array, pad: int, fit: int, reflection: str = "odd") -> Ar
     faster than the filter's cut-off (a wheel's velocity): the odd reflection of one ending
     on a peak p is offset by 2 p over the whole extension, a step the high-pass smears back
     into the record (on the full car's hub velocity at 72 km/h, 37 mm/s over the last 100 m
-    with a 250 m cut-off; 0.4 mm/s mirrored). Returns an array of N + 2 pad samples.
+    with a 250 m cut-off; 0.4 mm/s mirrored). ``end_samples`` > 1 turns the odd reflection
+    about the end point of a straight line fitted to the residual's last ``end_samples``
+    samples instead of the end sample itself: for a signal with noise on a smooth part (an
+    estimate's error), whose last sample is a noise draw that the point reflection would
+    double into an offset of the whole extension. Returns an array of N + 2 pad samples.
 
     Raises
     ------
@@ -162,6 +167,9 @@ def extend_smoothly(z: Array, pad: int, fit: int, reflection: str = "odd") -> Ar
     if reflection not in ("odd", "even"):
         raise DataError(f"extend_smoothly reflection must be 'odd' or 'even', got "
                         f"{reflection!r}")
+    if not 1 <= end_samples <= fit:
+        raise DataError(f"extend_smoothly needs 1 <= end_samples <= fit ({fit}), got "
+                        f"{end_samples}")
     even = reflection == "even"
 
     def tail(v: Array) -> Array:
@@ -171,7 +179,9 @@ def extend_smoothly(z: Array, pad: int, fit: int, reflection: str = "odd") -> Ar
         r = seg - np.polyval(coef, n)
         d = np.arange(1, pad + 1)
         mirrored = r[-1 - d]
-        return np.polyval(coef, fit - 1 + d) + (mirrored if even else 2 * r[-1] - mirrored)
+        end = r[-1] if end_samples < 2 else \
+            np.polyval(np.polyfit(np.arange(end_samples), r[-end_samples:], 1), end_samples - 1)
+        return np.polyval(coef, fit - 1 + d) + (mirrored if even else 2 * end - mirrored)
 
     return np.concatenate([tail(z[::-1])[::-1], z, tail(z)])
 
