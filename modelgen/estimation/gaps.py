@@ -5,8 +5,11 @@ Real recordings drop samples. A *short* gap (a NaN run up to ``max_gap_s``, defa
 
 * ``interpolate`` (offline, the default of :meth:`~modelgen.estimation.observer.Observer.run`:
   the whole recording is there): the missing coordinate is interpolated linearly between the
-  samples either side and the observer runs through it as through data. Measured on
-  lcpc-plates (a 50 ms gap in one channel every 10 s): +0.3 % RMS for smo1-implicit.
+  samples either side and the observer runs through it as through data; on a vehicle with
+  two axles the road of the bridged samples is then taken from the wheel that rolls the same
+  track (:mod:`modelgen.estimation.track_fill`). Measured on lcpc-plates (a 50 ms gap in one
+  channel every 10 s, smo1-implicit, seeds 1-5): 0.0 to +6.6 % RMS interpolated, 0.0 to
+  +2.0 % filled.
 * ``predict`` (causal, sample by sample as on an ECU, and
   :meth:`~modelgen.estimation.observer.Observer.stream`): at each missing sample the observer
   is given, in place of the missing coordinate, its own one-step prediction of it -- the value

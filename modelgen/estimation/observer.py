@@ -15,6 +15,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +38,7 @@ from modelgen.estimation.gaps import (
 from modelgen.estimation.latency import advance_stream, advanced, aligned, latency_s
 from modelgen.estimation.noise import estimated_sigmas
 from modelgen.estimation.preprocess import checked_plan, measured_coordinates
+from modelgen.estimation.track_fill import track_filled
 from modelgen.metrics.iso8608 import ROAD_CLASSES
 from modelgen.model.parameters import ParameterSet
 from modelgen.model.vehicle import VehicleModel, as_vehicle
@@ -57,7 +59,7 @@ from modelgen.observers.policy import (
     initial_state,
 )
 from modelgen.runtime.aligned import aligned_empty
-from modelgen.runtime.core import compiled_linear_model, core_for
+from modelgen.runtime.core import compiled_geometry, compiled_linear_model, core_for
 from modelgen.world.measurement import Measurement
 
 Array = NDArray[np.float64]
@@ -111,8 +113,10 @@ class Observer:
         Gaps (NaN runs in y) up to this long are bridged; after a longer one the observer
         restarts (:mod:`modelgen.estimation.gaps`).
     bridge : {"interpolate", "predict"}
-        How :meth:`run` bridges a gap: interpolated between the samples either side (offline),
-        or the observer's own prediction (causal; :meth:`stream` always predicts).
+        How :meth:`run` bridges a gap: interpolated between the samples either side (offline;
+        the bridged samples' road then comes from the same-track wheel of the other axle
+        where there is one, :mod:`modelgen.estimation.track_fill`), or the observer's own
+        prediction (causal; :meth:`stream` always predicts).
     noise : {"design", "measured"}
         The noise the automatic switching gains cover when they are designed per drive: the
         design noise (the paper suite's sigmas; the default), or the noise of the drive's y,
@@ -353,7 +357,8 @@ class Observer:
             X, OUT = run_bridged(lambda Yc, x: self.run_arrays(Yc, p, dt, x),
                                  self.initial_state, self._predictor(design, dt), Y, gaps, x0,
                                  self.bridge)
-            return self._estimate(measurement, X, OUT, check, design, sensors, gaps)
+            return self._estimate(measurement, X, OUT, check, design, sensors, gaps,
+                                  fill=self.bridge == "interpolate")
         if progress is None:
             X, OUT = self.run_arrays(Y, p, dt, x0)
         else:
@@ -587,7 +592,8 @@ class Observer:
             gaps = self._gap_plan(Y, dt, self.bridge)
             X, OUT = run_bridged(oracle, self.initial_state, self._predictor(design, dt), Y,
                                  gaps, x0, self.bridge)
-            return self._estimate(measurement, X, OUT, check, design, sensors, gaps)
+            return self._estimate(measurement, X, OUT, check, design, sensors, gaps,
+                                  fill=self.bridge == "interpolate")
         X, OUT = oracle(Y, x0)
         return self._estimate(measurement, X, OUT, check, design, sensors)
 
@@ -605,15 +611,33 @@ class Observer:
 
     def _estimate(self, measurement: Measurement, X: Array, OUT: Array, check: bool,
                   design: Mapping[str, Any], sensors: Mapping[str, Any],
-                  gaps: GapPlan | None = None, align: bool | None = None) -> Estimate:
+                  gaps: GapPlan | None = None, align: bool | None = None,
+                  fill: bool = False) -> Estimate:
         """The Estimate of a run's states and outputs, its latency removed when ``align``
-        (default: the observer's ``align``)."""
+        (default: the observer's ``align``), the bridged samples' road taken from the
+        same-track wheels when ``fill`` (offline only: it looks a wheelbase ahead)."""
         est = self._raw_estimate(measurement, X, OUT, check, design, sensors, gaps)
         lat = latency_s(self.method, design["gains"])
         if (self.align if align is None else align) and lat > 0.0:
-            return aligned(est, lat / float(design["dt"]), lat)
-        est.metadata["latency"] = {"seconds": lat, "removed": False}
+            est = aligned(est, lat / float(design["dt"]), lat)
+        else:
+            est.metadata["latency"] = {"seconds": lat, "removed": False}
+        if gaps is not None and fill:
+            est = self._track_filled(est, design, lat)
         return est
+
+    def _track_filled(self, est: Estimate, design: Mapping[str, Any], lat: float
+                      ) -> Estimate:
+        """The offline estimate's bridged road taken from the same-track partner wheels
+        (:mod:`modelgen.estimation.track_fill`)."""
+        geometry = compiled_geometry(self.model, self.drive_parameters(design["speed_mps"]))
+        removed = est.metadata["latency"]["removed"]
+        lead = int(np.ceil(lat / float(design["dt"]))) if removed else 0
+        u, counts = track_filled(est.u, est.valid, est.distance, geometry.tracks,
+                                 geometry.offsets, lead)
+        gaps = {**est.metadata["gaps"], "track_filled": dict(zip(self.model.inputs, counts,
+                                                                 strict=True))}
+        return replace(est, u=u, metadata={**est.metadata, "gaps": gaps})
 
     def _raw_estimate(self, measurement: Measurement, X: Array, OUT: Array, check: bool,
                       design: Mapping[str, Any], sensors: Mapping[str, Any],
