@@ -255,11 +255,13 @@ def test_accelerometers_keep_the_widest_band(drive):
 
 
 def test_cli_estimate_self_identify_recovers_a_worn_vehicle(tmp_path, capsys):
-    """A vehicle far from its data sheet (the combined mismatch), `paper` sensors: `estimate
-    --self-identify` identifies the suspension on the drive itself and estimates with it. The
-    road error (against the simulated truth) falls by more than a third (measured on 1000 m:
-    0.33 -> 0.18 mm for sta-implicit), and the header records the identified values, which
-    match the truth up to the body-mass scale."""
+    """A vehicle far from its data sheet (the combined mismatch: body +20 %, springs -20 %,
+    dampers -30 %, tyres +10 %), `paper` sensors: `estimate --self-identify` identifies the
+    vehicle on the drive itself (the full car: both axles roll one road, the track fit) and
+    estimates with it. The road error (against the simulated truth) falls to under a third
+    (measured on 700 m, smo1-implicit: 0.306 -> 0.067 mm; sta-implicit, the default, 0.29 ->
+    0.09), and the header records the identified values, the truth's within 5 % (measured: a
+    common +3 % scale, the unsprung masses' small share of the wheel rows)."""
     from modelgen.analysis.bench.robustness import COMBINED
     from modelgen.analysis.evaluation import accuracy
     from modelgen.cli import main
@@ -279,11 +281,10 @@ def test_cli_estimate_self_identify_recovers_a_worn_vehicle(tmp_path, capsys):
         est, _ = load_estimate(out)
         truth_u = true_road(meas_path, load_model("full_car").inputs)
         errors[bool(flag)] = accuracy(est, load_measurement(meas_path), truth_u=truth_u).rms_mm
-    assert errors[True] < 0.67 * errors[False], errors
+    assert errors[True] < 0.33 * errors[False], errors
     meta = decode_metadata(read_measurement_csv(tmp_path / "est1.csv").metadata)
     record = meta["self_identified"]
     truth = load_measurement(meas_path).metadata["param_values"]
-    scale = 1.0 / COMBINED["body_mass"]
-    for name in ("k_1", "B_1", "k_4", "B_4"):
-        assert record["values"][name] == pytest.approx(scale * truth[name], rel=0.02), name
-    assert record["validation"] > 0.99 and "band 0.5-" in record["method"]
+    for name in ("m", "k_1", "B_1", "k_4", "B_4", "k_r1", "k_f2"):
+        assert record["values"][name] == pytest.approx(truth[name], rel=0.05), name
+    assert record["validation"] > 0.95 and "track consistency" in record["method"]

@@ -42,7 +42,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="constant speed in km/h for recordings without speed_mps/distance_m")
     p.add_argument("--self-identify", action="store_true",
                    help="as `estimate --self-identify`: each drive estimated with the "
-                   "suspension identified on that drive (drives are then loaded whole)")
+                   "vehicle identified on that drive (drives are then loaded whole)")
     p.add_argument("--segment", type=float, default=100.0, metavar="M",
                    help="segment length of the summary in m (default 100)")
     p.add_argument("--chunk", type=float, default=10.0, metavar="S",

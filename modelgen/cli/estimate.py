@@ -35,10 +35,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--params", help="parameter set name or TOML file (default: the one the "
                    "measurement file names)")
     p.add_argument("--self-identify", action="store_true",
-                   help="first identify what the drive's road-free equations hold (suspension "
-                   "springs and dampers, body inertias, anti-roll bars: `modelgen identify` on "
-                   "this drive, its unknown road, the body mass of --params as the scale) and "
-                   "estimate with those values; they are recorded in the estimate's header")
+                   help="first identify the vehicle on this drive's unknown road and estimate "
+                   "with those values, recorded in the estimate's header: with two axles the "
+                   "body mass, inertias, springs, dampers and tyres (both axles roll one road; "
+                   "the unsprung masses of --params are the scale), else what the road-free "
+                   "equations hold (springs, dampers, inertias; the body mass is the scale)")
     p.add_argument("--estimator", default="sta", choices=(*METHODS, *BASELINES),
                    help="an observer (with --scheme) or a baseline (default: sta)")
     p.add_argument("--observer", dest="estimator", choices=METHODS,

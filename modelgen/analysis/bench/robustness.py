@@ -44,7 +44,7 @@ class Cell:
     identified : {"", "unknown-road", "calibration", "self"}
         The estimators are told the parameters identified (:mod:`modelgen.identification`) on
         another drive of the same vehicle (seed + 100, the ``instrumented`` suite) instead of
-        the data sheet: on an unknown road with the data sheet's body mass, or as a
+        the data sheet: on an unknown road as ``estimate --self-identify`` identifies, or as a
         calibration (the vehicle weighed: its body mass given; the drive's road known); or
         (``self``) on the drive itself, with its own sensors, on its unknown road.
     """
@@ -72,11 +72,11 @@ def cells() -> list[Cell]:
              "mass +20 %, stiffness -20 %, damping -30 %, tyre stiffness +10 %"),
         Cell("combined+id", {"perturb": dict(COMBINED)},
              "the combined mismatch, estimators told the parameters identified on another "
-             "drive of the vehicle (instrumented, unknown road, data-sheet body mass)",
+             "drive of the vehicle (instrumented, unknown road, as --self-identify does)",
              identified="unknown-road"),
         Cell("combined+self", {"perturb": dict(COMBINED)},
              "the combined mismatch, estimators told the parameters identified on the drive "
-             "itself (its own sensors, its unknown road, data-sheet body mass)",
+             "itself (its own sensors, its unknown road)",
              identified="self"),
         Cell("combined+cal", {"perturb": dict(COMBINED)},
              "the combined mismatch, estimators told the parameters of a calibration: the "
@@ -105,22 +105,28 @@ def cell_scenario(base: Any, cell: Cell) -> Any:
 
 def told_identified(meas: Any, learn: Any, how: str = "unknown-road") -> Any:
     """``meas`` with the estimators told the parameters identified on the drive ``learn``:
-    ``unknown-road`` (the body mass is the data sheet's, the scale reference) or
-    ``calibration`` (the body mass weighed, i.e. the truth's; the road of ``learn`` known)."""
+    ``unknown-road`` (as ``estimate --self-identify`` identifies: with two axles the track
+    fit, its scale the data sheet's unsprung masses; else the road-free fit, its scale the
+    data sheet's body mass) or ``calibration`` (the body mass weighed, i.e. the truth's; the
+    road of ``learn`` known)."""
     from modelgen.estimation.inputs import parameters_of, vehicle_of
     from modelgen.identification.identify import identify_drives
+    from modelgen.identification.self_identify import self_identified
     from modelgen.model.perturbation import matching
 
     model = vehicle_of(meas)
-    start, roads = parameters_of(meas, model), None
+    start = parameters_of(meas, model)
     if how == "calibration":
         truth = learn.metadata["param_values"]
         start = start.replace(**{n: truth[n] for n in matching(model.parameters, "body_mass")})
-        roads = [learn.truth.u]
-    res = identify_drives([learn], model, start, roads=roads, bootstrap=0)
+        res = identify_drives([learn], model, start, roads=[learn.truth.u], bootstrap=0)
+        params, free, validation = res.params, list(res.free), res.validation
+    else:
+        params, record = self_identified(learn, model, start)
+        free, validation = list(record["values"]), record["validation"]
     meta = {**meas.metadata, "params": "identified", "params_file": "",
-            "estimator_param_values": dict(res.params.values),
-            "identified": {"free": list(res.free), "validation": res.validation}}
+            "estimator_param_values": dict(params.values),
+            "identified": {"free": free, "validation": validation}}
     return replace(meas, metadata=meta)
 
 
@@ -335,9 +341,9 @@ def register(suites: argparse._SubParsersAction) -> None:
     p.add_argument("--estimators", metavar="NAMES", help="comma-separated subset")
     p.add_argument("--gains", choices=("auto", "paper"), default="auto")
     p.add_argument("--self-identify", action="store_true",
-                   help="tell the estimators of every cell the parameters `modelgen identify` "
-                   "finds on that drive itself (its own sensors, unknown road) instead of the "
-                   "data sheet")
+                   help="tell the estimators of every cell the parameters `estimate "
+                   "--self-identify` finds on that drive itself (its own sensors, unknown "
+                   "road) instead of the data sheet")
     p.add_argument("--figure", metavar="PNG", help="write the heat map there")
     p.add_argument("--force", action="store_true", help="replace an existing --figure file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
