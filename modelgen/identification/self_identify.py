@@ -2,7 +2,7 @@
 
 A vehicle in service is not its data sheet: dampers wear, springs sag, loads change the body
 mass. On a vehicle with two tyres on one track the drive identifies the body mass, the body
-inertias, every spring, damper and anti-roll bar and the tyres, relative to the unsprung
+inertias, every spring and damper and the tyres, relative to the unsprung
 masses of the start set (:mod:`~modelgen.identification.track_consistency`: the rear wheels
 roll the road the front wheels rolled). Otherwise (a quarter car, one axle) only what the
 road-free equations hold is identifiable on the drive's unknown road: the suspension's

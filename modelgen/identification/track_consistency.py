@@ -13,9 +13,10 @@ motion, k_t,i u_i + c_t,i u_i' = zeta_i = (M q'' + B q' + K q)_i, so
 (i the wheel ahead, j the one behind on the same track, s the travelled distance; the tyre
 dampers' terms cancel when both tyres have the same c_t / k_t and are left as a small residual
 otherwise). These rows are not homogeneous in the body mass: with the body's rows they fix
-the body mass, the body inertias, every spring, damper and anti-roll bar and the tyre
-stiffnesses, relative to the unsprung masses, which stay at the start values (the scale: a
-wheel's mass does not change with the load, the body's does).
+the body mass, the body inertias, every spring and damper and the tyre stiffnesses,
+relative to the unsprung masses, which stay at the start values (the scale: a wheel's mass
+does not change with the load, the body's does). Anti-roll bars declared without a group
+(the full car's ``k_arf``, ``k_arr``, in N/m) are not freed by default: pass ``free``.
 
 The fit: least squares over log factors of the free parameters (SciPy's trust-region
 reflective), each row's residual relative to its own size at the current values (the body
