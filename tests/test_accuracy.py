@@ -61,11 +61,15 @@ def test_lcpc_best_observer_floors(lcpc):
     _, res = lcpc
     name = best_observer(res)
     best = res[name]
-    # Measured: smo1-implicit, 0.30 mm, corr 0.994, PO +0.33 dB, MO -0.02 dB, plates <= 0.42.
-    assert best.rms_mm <= 1.0
-    assert best.corr >= 0.98
-    assert abs(best.band_db["PO"]) <= 2.0 and abs(best.band_db["MO"]) <= 2.0
-    assert max(best.plates_err_mm) <= 2.0
+    # Measured: smo1-implicit, 0.070 mm, corr 0.9997, PO -0.00 dB, MO -0.03 dB, plates <= 0.28
+    # mm read at the 250 mm moving average (the goal: 0.5), <= 0.62 mm unsmoothed (its
+    # half-metre median reads the wavelengths under 0.5 m that no other metric scores).
+    assert best.rms_mm <= 0.2
+    assert best.corr >= 0.995
+    assert abs(best.band_db["PO"]) <= 1.0 and abs(best.band_db["MO"]) <= 1.0
+    assert max(best.plates_err_mm) <= 0.5
+    assert max(best.plates_raw_err_mm) <= 1.0
+    assert len(best.plates_raw_err_mm) == len(best.plates_err_mm) == 4
 
 
 def test_lcpc_implicit_beats_explicit(lcpc):

@@ -17,7 +17,13 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from modelgen.analysis.evaluation import Accuracy, accuracy, plate_height, summarize
+from modelgen.analysis.evaluation import (
+    PLATE_SMOOTH_M,
+    Accuracy,
+    accuracy,
+    plate_height,
+    summarize,
+)
 from modelgen.errors import DataError, SpecError
 from modelgen.world.obstacles import Plate
 
@@ -157,10 +163,35 @@ def test_plate_height_on_sloped_ground_is_exact():
     p = Plate(h, 1.0, 10.0, "left")
     z = 0.002 + 1e-3 * (x - 10.5) + p.profile(x)[0]  # a slope symmetric about the centre
     assert plate_height(x, z, 10.0, 1.0, ramp=p.ramp) == pytest.approx(h, abs=1e-12)
+    assert plate_height(x, z, 10.0, 1.0, ramp=p.ramp, smooth=0.0) == pytest.approx(h, abs=1e-12)
     # Counting the edge ramps as ground biases the reference median upwards.
-    assert plate_height(x, z, 10.0, 1.0) < h - 1e-4
+    assert plate_height(x, z, 10.0, 1.0, smooth=0.0) < h - 1e-4
     with pytest.raises(DataError, match="does not cover the plate"):
         plate_height(x, z, 19.5, 1.0)
+
+
+def test_plate_statistic_reads_the_profile_at_the_moving_average_scale():
+    """A zero-mean ripple on the plate whose period is the moving average's base (an error at
+    wavelength 0.25 m, 80 Hz at 20 m/s) averages out of the smoothed profile exactly (a sum over
+    whole periods) but moves the raw median: 17 of its 25 samples sit at -8/17 of its peak. A
+    4 m wave reaches both (the moving average passes it with gain 0.97)."""
+    dx = 0.01
+    x = np.arange(0.0, 20.0, dx)
+    p = Plate(0.01, 1.0, 10.0, "left")
+    z = p.profile(x)[0]
+    n = 2 * round(PLATE_SMOOTH_M / (2 * dx)) + 1  # the filter's odd sample count
+    assert n == 25
+    k = np.arange(x.size)
+    ripple = np.where(k % n < 8, 1e-3, -8e-3 / 17) * ((x >= 10.0) & (x <= 11.0))
+    assert plate_height(x, z + ripple, 10.0, 1.0, ramp=p.ramp) == pytest.approx(0.01, abs=1e-12)
+    raw = plate_height(x, z + ripple, 10.0, 1.0, ramp=p.ramp, smooth=0.0)
+    assert raw == pytest.approx(0.01 - 8e-3 / 17, abs=1e-12)
+    wave = 2e-3 * np.cos(2 * np.pi * (x - 10.5) / 4.0)  # crest on the plate
+    gain = np.sin(n * np.pi * dx / 4.0) / (n * np.sin(np.pi * dx / 4.0))  # the discrete average's
+    smoothed = plate_height(x, z + wave, 10.0, 1.0, ramp=p.ramp)
+    # the raw statistic of the attenuated wave over the same windows (moved out by half the base)
+    same = plate_height(x, z + gain * wave, 10.0, 1.0, ramp=p.ramp + PLATE_SMOOTH_M, smooth=0.0)
+    assert smoothed == pytest.approx(same, abs=1e-12) and smoothed - 0.01 > 1e-3
 
 
 def test_plates_are_found_under_the_rear_wheel_by_its_offset():
@@ -203,9 +234,10 @@ def test_as_dict_and_summary(road):
     x, u = road
     res = accuracy(u[:, None], drive(u[:, None]), wheels=WHEEL, plates=[])
     d = res.as_dict()
-    assert set(d) == {"rms_mm", "corr", "band_db", "plates_err_mm", "per_wheel", "absolute_mm"}
+    assert set(d) == {"rms_mm", "corr", "band_db", "plates_err_mm", "per_wheel", "absolute_mm",
+                      "plates_raw_err_mm"}
     assert set(d["per_wheel"]["wheel"]) == {"rms_mm", "corr", "band_db", "plates_err_mm",
-                                            "absolute_mm"}
+                                            "absolute_mm", "plates_raw_err_mm"}
     # The plain form carries the metrics' values, and survives JSON.
     assert json.loads(json.dumps(d)) == d
     assert (d["rms_mm"], d["corr"], d["band_db"], d["plates_err_mm"]) == (
@@ -214,7 +246,8 @@ def test_as_dict_and_summary(road):
     assert d["per_wheel"]["wheel"] == {"rms_mm": wheel.rms_mm, "corr": wheel.corr,
                                        "band_db": wheel.band_db,
                                        "plates_err_mm": wheel.plates_err_mm,
-                                       "absolute_mm": wheel.absolute_mm}
+                                       "absolute_mm": wheel.absolute_mm,
+                                       "plates_raw_err_mm": wheel.plates_raw_err_mm}
     # One wheel: the vehicle-level figures are that wheel's.
     assert Accuracy(wheel.rms_mm, wheel.corr, wheel.band_db, wheel.plates_err_mm,
                     res.per_wheel, absolute_mm=wheel.absolute_mm) == res

@@ -28,8 +28,12 @@ Every metric is computed per wheel in the distance domain, along the wheel's own
 4. ``plates_err_mm``: for every plate crossed by the wheel, |h_est - h_true| in mm, with
    h = median(profile over the plate's central half) - median(profile over the metre before
    and the metre after the plate, both beyond its edge ramps), the same statistic applied to
-   the unfiltered estimate and to the true road (so the road texture under and beside the
-   plate is part of both).
+   the estimate and to the true road (so the road texture under and beside the plate is part
+   of both), each profile first smoothed by the 250 mm moving average with which profile
+   software reads a profile (ASTM E1926 for the IRI: the tyre's footprint) and the reference
+   windows moved out by half of it. Unsmoothed, the half-metre median reads wavelengths under
+   0.5 m, outside the band every other metric scores (an observer's ringing, the sensor
+   noise, the texture it cannot follow): ``plates_raw_err_mm`` keeps that statistic.
 
 The vehicle-level figures are the means over wheels (``band_db``: the mean of the per-wheel dB
 values); the plate errors of all wheels are listed in crossing order.
@@ -45,6 +49,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.ndimage import uniform_filter1d
 
 from modelgen.errors import DataError, SpecError
 from modelgen.estimation.inputs import parameters_of, vehicle_of
@@ -63,6 +68,8 @@ Array = NDArray[np.float64]
 DEFAULT_SKIP_M = 100.0
 DEFAULT_BAND = (0.5, 50.0)
 PLATE_WINDOW_M = 1.0
+#: The profile's moving average before its plate heights are read (ASTM E1926's 250 mm).
+PLATE_SMOOTH_M = 0.25
 ABSOLUTE_SEGMENT_M = 100.0
 END_FIT_SHARE = 0.1  # of the longest wavelength: the line the record's ends turn about
 
@@ -87,11 +94,13 @@ class WheelAccuracy:
     band_db: dict[str, float]
     plates_err_mm: list[float]
     absolute_mm: float = float("nan")
+    plates_raw_err_mm: list[float] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         """Plain-JSON form."""
         return {"rms_mm": self.rms_mm, "corr": self.corr, "band_db": dict(self.band_db),
-                "plates_err_mm": list(self.plates_err_mm), "absolute_mm": self.absolute_mm}
+                "plates_err_mm": list(self.plates_err_mm), "absolute_mm": self.absolute_mm,
+                "plates_raw_err_mm": list(self.plates_raw_err_mm)}
 
 
 @dataclass
@@ -107,7 +116,8 @@ class Accuracy:
     band_db : dict of str to float
         Mean over wheels of 10 log10(E_est / E_true) per waveband (dB).
     plates_err_mm : list of float
-        |h_est - h_true| (mm) of every plate crossing, in wheel order.
+        |h_est - h_true| (mm) of every plate crossing, in wheel order, both profiles smoothed
+        by :data:`PLATE_SMOOTH_M` (:func:`plate_height`).
     per_wheel : dict of str to WheelAccuracy
     metadata : dict
         Free-form context (the benchmark stores the estimator's run time, ``seconds``).
@@ -115,6 +125,8 @@ class Accuracy:
         Mean over wheels of the RMS of the unfiltered error, its mean removed per
         :data:`ABSOLUTE_SEGMENT_M` segment (mm): sees the sensor bias and drift the band-pass
         hides.
+    plates_raw_err_mm : list of float
+        The same plate errors read from the unsmoothed profiles (``smooth=0``).
     """
 
     rms_mm: float
@@ -124,40 +136,52 @@ class Accuracy:
     per_wheel: dict[str, WheelAccuracy] = field(default_factory=dict)
     metadata: dict[str, Any] = field(default_factory=dict)
     absolute_mm: float = float("nan")
+    plates_raw_err_mm: list[float] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         """Plain-JSON form: the keys of the benchmark's ``estimators`` entries."""
         return {"rms_mm": self.rms_mm, "corr": self.corr, "band_db": dict(self.band_db),
                 "plates_err_mm": list(self.plates_err_mm), "absolute_mm": self.absolute_mm,
+                "plates_raw_err_mm": list(self.plates_raw_err_mm),
                 "per_wheel": {k: v.as_dict() for k, v in self.per_wheel.items()}}
 
 
 def plate_height(x: Array, z: Array, start: float, length: float,
-                 window: float = PLATE_WINDOW_M, ramp: float = 0.0) -> float:
+                 window: float = PLATE_WINDOW_M, ramp: float = 0.0,
+                 smooth: float = PLATE_SMOOTH_M) -> float:
     """Height (m) of a plate in a profile: median over the central half minus the median over
     ``window`` m before and after it (beyond its edge ramps, ``ramp`` m long and centred on the
-    edges).
+    edges, and half the smoothing base), the profile first smoothed by a centred moving average
+    ``smooth`` m long.
 
     Parameters
     ----------
     x, z : ndarray, (N,)
-        Path coordinate (m, increasing) and profile (m).
+        Path coordinate (m, increasing, evenly spaced) and profile (m).
     start, length : float
         The plate's extent along the path (m).
     window, ramp : float
         The reference windows' length and the plate's edge-ramp length (m).
+    smooth : float
+        Base length (m) of the moving average (an odd number of samples, at least one);
+        0 reads the profile as it is.
 
     Raises
     ------
     DataError
         If the windows are not covered by the profile.
     """
-    lo, hi = start - ramp / 2, start + length + ramp / 2
+    margin = ramp / 2 + smooth / 2
+    lo, hi = start - margin, start + length + margin
     centre = (x >= start + 0.25 * length) & (x <= start + 0.75 * length)
     beside = ((x >= lo - window) & (x < lo)) | ((x > hi) & (x <= hi + window))
     if not (centre.any() and beside.any()) or x[0] > lo - window or x[-1] < hi + window:
         raise DataError(f"the profile ({x[0]:.2f}..{x[-1]:.2f} m) does not cover the plate at "
                         f"{start:g} m and {window:g} m either side")
+    if smooth > 0 and x.size > 1:
+        half = int(round(smooth / (2.0 * float(x[1] - x[0]))))
+        if half > 0:  # every window is inside the record: the filter's end mode never counts
+            z = uniform_filter1d(np.asarray(z, dtype=float), 2 * half + 1, mode="nearest")
     return float(np.median(z[centre]) - np.median(z[beside]))
 
 
@@ -216,10 +240,10 @@ def _wheel_metrics(x: Array, est: Array, true: Array, skip_m: float,
     rms = float(np.sqrt(np.mean(err**2)) * 1e3)
     corr = float(np.corrcoef(be, bt)[0, 1]) if np.std(be) > 0 and np.std(bt) > 0 else 0.0
     band_db = band_difference_db(waveband_energies(xs, e, bands), waveband_energies(xs, t, bands))
-    plates = [abs(plate_height(xs, e, c.start, c.length, ramp=c.ramp) -
-                  plate_height(xs, t, c.start, c.length, ramp=c.ramp)) * 1e3
-              for c in crossings]
-    return WheelAccuracy(rms, corr, band_db, plates, absolute_error_mm(xs, e - t))
+    plates, raw = ([abs(plate_height(xs, e, c.start, c.length, ramp=c.ramp, smooth=smooth)
+                        - plate_height(xs, t, c.start, c.length, ramp=c.ramp, smooth=smooth))
+                    * 1e3 for c in crossings] for smooth in (PLATE_SMOOTH_M, 0.0))
+    return WheelAccuracy(rms, corr, band_db, plates, absolute_error_mm(xs, e - t), raw)
 
 
 def absolute_error_mm(x: Array, err: Array, segment_m: float = ABSOLUTE_SEGMENT_M) -> float:
@@ -312,7 +336,8 @@ def accuracy(estimate: Any, measurement: Any, *, truth_u: Array | None = None,
                     float(np.mean([r.corr for r in rows])),
                     {b: float(np.mean([r.band_db[b] for r in rows])) for b in names},
                     all_plates, per_wheel,
-                    absolute_mm=float(np.mean([r.absolute_mm for r in rows])))
+                    absolute_mm=float(np.mean([r.absolute_mm for r in rows])),
+                    plates_raw_err_mm=[v for r in rows for v in r.plates_raw_err_mm])
 
 
 def summarize(results: Mapping[str, Accuracy | str]) -> str:
