@@ -54,6 +54,7 @@ from scipy.ndimage import uniform_filter1d
 from modelgen.errors import DataError, SpecError
 from modelgen.estimation.inputs import parameters_of, vehicle_of
 from modelgen.estimation.preprocess import extend_smoothly
+from modelgen.metrics.iri import BASE_LENGTH
 from modelgen.metrics.spectrum import (
     WAVEBANDS,
     band_difference_db,
@@ -68,8 +69,8 @@ Array = NDArray[np.float64]
 DEFAULT_SKIP_M = 100.0
 DEFAULT_BAND = (0.5, 50.0)
 PLATE_WINDOW_M = 1.0
-#: The profile's moving average before its plate heights are read (ASTM E1926's 250 mm).
-PLATE_SMOOTH_M = 0.25
+#: The profile's moving average before its plate heights are read: the IRI's (ASTM E1926).
+PLATE_SMOOTH_M = BASE_LENGTH
 ABSOLUTE_SEGMENT_M = 100.0
 END_FIT_SHARE = 0.1  # of the longest wavelength: the line the record's ends turn about
 
