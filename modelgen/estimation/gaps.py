@@ -15,7 +15,8 @@ Real recordings drop samples. A *short* gap (a NaN run up to ``max_gap_s``, defa
   is given, in place of the missing coordinate, its own one-step prediction of it -- the value
   that makes its output error zero -- so it runs open loop on its model, with no output
   injection from that coordinate, and resumes sliding when the data come back (about 0.1 s
-  later: the road error there reaches mm, +12 % RMS for smo1-implicit in the same case).
+  later: the road error there reaches mm; in the same case smo1-implicit +31 to +88 % RMS on
+  the seeds whose gaps hit a wheel channel, docs/robustness.md).
 
 A *long* gap is bridged the same way and the observer is then restarted from the first sample
 after it (its start state, as at the start of a drive). The estimate marks as not valid every
