@@ -153,7 +153,8 @@ def score(name: str, measurement: Any, gains: str = "auto") -> dict[str, Any]:
     except (DivergenceError, DataError) as exc:
         return {"failed": f"{type(exc).__name__}: {exc}"}
     return {"rms_mm": res.rms_mm, "corr": res.corr, "absolute_mm": res.absolute_mm,
-            "worst_plate_mm": max(res.plates_err_mm, default=float("nan"))}
+            "worst_plate_mm": max(res.plates_err_mm, default=float("nan")),
+            "worst_plate_raw_mm": max(res.plates_raw_err_mm, default=float("nan"))}
 
 
 def estimator_names(measurement: Any, wanted: Sequence[str] | None = None) -> list[str]:
