@@ -320,7 +320,8 @@ def _accuracy_section(p: Page) -> str:
                  for n, m in p.accuracy.items() if "diverged" in m]
         parts.append(f"<p>Against the {p.reference_label}: the error after a zero-phase "
                      "band-pass to 0.5-50 m wavelengths, the waveband energy of the estimate "
-                     "over the reference's, the plate heights (docs/accuracy.md).</p>\n")
+                     "over the reference's, the plate heights read at the 250 mm moving average "
+                     "(docs/accuracy.md).</p>\n")
         parts.append(_table(header, rows, "metrics"))
         wheel_rows = [[n, wheel, mm(v.get("rms_mm")), corr(v.get("corr")),
                        *[db((v.get("band_db") or {}).get(b)) for b in bands],
