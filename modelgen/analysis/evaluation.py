@@ -176,12 +176,13 @@ def plate_height(x: Array, z: Array, start: float, length: float,
     lo, hi = start - margin, start + length + margin
     centre = (x >= start + 0.25 * length) & (x <= start + 0.75 * length)
     beside = ((x >= lo - window) & (x < lo)) | ((x > hi) & (x <= hi + window))
-    if not (centre.any() and beside.any()) or x[0] > lo - window or x[-1] < hi + window:
+    reach = window + smooth / 2  # the outer windows' ends average half a base beyond them
+    if not (centre.any() and beside.any()) or x[0] > lo - reach or x[-1] < hi + reach:
         raise DataError(f"the profile ({x[0]:.2f}..{x[-1]:.2f} m) does not cover the plate at "
                         f"{start:g} m and {window:g} m either side")
     if smooth > 0 and x.size > 1:
         half = int(round(smooth / (2.0 * float(x[1] - x[0]))))
-        if half > 0:  # every window is inside the record: the filter's end mode never counts
+        if half > 0:  # every average lies inside the record: the filter's end mode never counts
             z = uniform_filter1d(np.asarray(z, dtype=float), 2 * half + 1, mode="nearest")
     return float(np.median(z[centre]) - np.median(z[beside]))
 
