@@ -11,7 +11,6 @@
 #ifndef MG_LANES_LOOP_H
 #define MG_LANES_LOOP_H
 
-#include "mg_convert.h"
 #include "mg_registry.h"
 
 /* Needs work_t and Py_ssize_t: included by modelgen_core.c after work_alloc. */
@@ -39,22 +38,45 @@ static const char *mg_lanes_isa(const mg_entry *e) {
 
 static int mg_lanes_of(const mg_entry *e) { return e->fast_f64 ? MG_LANES_F64 : MG_LANES_F32; }
 
+/* c = setup(p, dt) of each of the L drives of group g, into the lane-interleaved c of the
+ * variant's precision (the float variant through the scalar float run's own buffers, p and dt
+ * rounded to float exactly as there). Returns 0, or -1 when a setup call fails. */
+static int mg_lanes_setup(const mg_entry *e, work_t *m, Py_ssize_t g, int L, const double *p,
+                          const double *dt, void *c) {
+    const int nx = e->nx, ny = e->ny, np = e->np, nc = e->nc > 0 ? e->nc : 1, nout = e->nout;
+    for (int l = 0; l < L; ++l) {
+        Py_ssize_t d = g * L + l;
+        if (e->fast_f64) {
+            m->arg[0] = p + d * np; m->arg[1] = dt + d; m->res[0] = m->c;
+            if (e->setup_f64(m->arg, m->res, m->iw, m->w, 0)) return -1;
+            for (int j = 0; j < nc; ++j) ((double *)c)[j * L + l] = m->c[j];
+        } else {
+            float *pf = m->buf + 2 * nx + ny, *dtf = pf + np, *cf = dtf + 1 + nout;
+            for (int j = 0; j < np; ++j) pf[j] = (float)p[d * np + j];
+            *dtf = (float)dt[d];
+            m->argf[0] = pf; m->argf[1] = dtf; m->resf[0] = cf;
+            if (e->setup_f32(m->argf, m->resf, m->iw, m->wf, 0)) return -1;
+            for (int j = 0; j < nc; ++j) ((float *)c)[j * L + l] = cf[j];
+        }
+    }
+    return 0;
+}
+
 /* Run G groups of L drives, every array in the lanes layout (element j of lane l of a row at
  * [j * L + l]): x0 (G, nx, L), Y (G, N, ny, L), p (G L, np), dt (G L). With cols == NULL:
  * X (G, N, nx, L) and OUT (G, N, nout, L), every state and output of every sample; the lanes
  * function reads the previous row of X and writes the next rows of X and OUT in place (the
- * double variants; the float ones through float buffers, as the scalar float run converts).
- * With cols (ncols output indices): X (G, nx, L) receives the state after the last sample and
- * OUT (G, N, ncols, L) the selected outputs only; the states and the full output row stay in
- * two rows of `buf` (in cache), so the memory traffic per sample is y in, ncols values out.
- * Work memory: `m` (work_alloc) and `buf` of nc + 2 nx + ny + 2 nout values per lane in the
- * variant's precision (c, two state rows, y for float, one output row, the selected outputs
- * of a float row).
+ * float variants too: they convert inside). With cols (ncols output indices): X (G, nx, L)
+ * receives the state after the last sample and OUT (G, N, ncols, L) the selected outputs only;
+ * the states and the full output row stay in two rows of `buf` (in cache), so the memory
+ * traffic per sample is y in, ncols values out.
+ * Work memory: `m` (work_alloc) and `buf` of nc + 2 nx + nout doubles per lane, 64-byte
+ * aligned (c in the variant's precision, two state rows, one output row).
  * Returns 0, or -1 when a setup call fails. */
 static int mg_lanes_run(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G, Py_ssize_t N,
                         const double *x0, const double *Y, const double *p, const double *dt,
                         double *X, double *OUT, const int *cols, int ncols) {
-    const int nx = e->nx, ny = e->ny, np = e->np, nc = e->nc > 0 ? e->nc : 1, nout = e->nout;
+    const int nx = e->nx, ny = e->ny, nc = e->nc > 0 ? e->nc : 1, nout = e->nout;
     const int L = mg_lanes_of(e), avx2 = mg_have_avx2();
     const Py_ssize_t sx = (Py_ssize_t)nx * L, sy = (Py_ssize_t)ny * L;
     const Py_ssize_t so = (Py_ssize_t)nout * L, ss = (Py_ssize_t)ncols * L;
@@ -62,66 +84,32 @@ static int mg_lanes_run(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G, P
                                                                 : e->lanes_f64_base) : 0;
     mg_lanes_f32 f32 = e->fast_f32 ? (avx2 && e->lanes_f32_avx2 ? e->lanes_f32_avx2
                                                                 : e->lanes_f32_base) : 0;
+    void *c = buf;  /* sized as doubles in both precisions: the rows after it stay aligned */
+    double *xa = (double *)buf + (Py_ssize_t)nc * L, *xb = xa + sx, *out = xb + sx;
+#define MG_LANES_STEP(xp, yp, xn, op) \
+    (f64 ? f64(xp, yp, (const double *)c, xn, op) : f32(xp, yp, (const float *)c, xn, op))
     for (Py_ssize_t g = 0; g < G; ++g) {
         const double *xg = x0 + g * sx, *Yg = Y + g * N * sy;
         double *Xg = cols ? X + g * sx : X + g * N * sx;
         double *Og = OUT + g * N * (cols ? ss : so);
-        if (f64) {
-            double *c = buf, *xa = c + (Py_ssize_t)nc * L, *xb = xa + sx, *out = xb + sx;
-            for (int l = 0; l < L; ++l) {  /* c = setup(p, dt) of each lane's drive */
-                Py_ssize_t d = g * L + l;
-                m->arg[0] = p + d * np; m->arg[1] = dt + d; m->res[0] = m->c;
-                if (e->setup_f64(m->arg, m->res, m->iw, m->w, 0)) return -1;
-                for (int j = 0; j < nc; ++j) c[j * L + l] = m->c[j];
-            }
-            if (!cols) {
-                for (Py_ssize_t k = 0; k < N; ++k)
-                    f64(k ? Xg + (k - 1) * sx : xg, Yg + k * sy, c, Xg + k * sx, Og + k * so);
-                continue;
-            }
-            memcpy(xa, xg, (size_t)sx * sizeof(double));
-            for (Py_ssize_t k = 0; k < N; ++k) {
-                f64(xa, Yg + k * sy, c, xb, out);
-                double *row = Og + k * ss;
-                for (int j = 0; j < ncols; ++j)
-                    memcpy(row + (Py_ssize_t)j * L, out + (Py_ssize_t)cols[j] * L,
-                           (size_t)L * sizeof(double));
-                double *t = xa; xa = xb; xb = t;
-            }
-            memcpy(Xg, xa, (size_t)sx * sizeof(double));
-        } else {
-            float *xa = buf, *xb = xa + sx, *y = xb + sx, *c = y + sy, *out = c + nc * L;
-            float *sel = out + so;
-            /* the scalar float run's own buffers for p, dt and c (work_alloc's layout) */
-            float *pf = m->buf + 2 * nx + ny, *dtf = pf + np, *cf = dtf + 1 + nout;
-            for (int l = 0; l < L; ++l) {
-                Py_ssize_t d = g * L + l;
-                for (int j = 0; j < np; ++j) pf[j] = (float)p[d * np + j];
-                *dtf = (float)dt[d];
-                m->argf[0] = pf; m->argf[1] = dtf; m->resf[0] = cf;
-                if (e->setup_f32(m->argf, m->resf, m->iw, m->wf, 0)) return -1;
-                for (int j = 0; j < nc; ++j) c[j * L + l] = cf[j];
-            }
-            mg_narrow_f narrow = avx2 ? mg_narrow_avx2 : mg_narrow_base;
-            mg_widen_f widen = avx2 ? mg_widen_avx2 : mg_widen_base;
-            narrow(xa, xg, sx);
-            for (Py_ssize_t k = 0; k < N; ++k) {
-                narrow(y, Yg + k * sy, sy);
-                f32(xa, y, c, xb, out);
-                if (cols) {  /* gathered, then widened as one block */
-                    for (int j = 0; j < ncols; ++j)
-                        memcpy(sel + (Py_ssize_t)j * L, out + (Py_ssize_t)cols[j] * L,
-                               (size_t)L * sizeof(float));
-                    widen(Og + k * ss, sel, ss);
-                } else {
-                    widen(Xg + k * sx, xb, sx);
-                    widen(Og + k * so, out, so);
-                }
-                float *t = xa; xa = xb; xb = t;
-            }
-            if (cols) widen(Xg, xa, sx);
+        if (mg_lanes_setup(e, m, g, L, p, dt, c)) return -1;
+        if (!cols) {
+            for (Py_ssize_t k = 0; k < N; ++k)
+                MG_LANES_STEP(k ? Xg + (k - 1) * sx : xg, Yg + k * sy, Xg + k * sx, Og + k * so);
+            continue;
         }
+        memcpy(xa, xg, (size_t)sx * sizeof(double));
+        for (Py_ssize_t k = 0; k < N; ++k) {
+            MG_LANES_STEP(xa, Yg + k * sy, xb, out);
+            double *row = Og + k * ss;
+            for (int j = 0; j < ncols; ++j)
+                memcpy(row + (Py_ssize_t)j * L, out + (Py_ssize_t)cols[j] * L,
+                       (size_t)L * sizeof(double));
+            double *t = xa; xa = xb; xb = t;
+        }
+        memcpy(Xg, xa, (size_t)sx * sizeof(double));
     }
+#undef MG_LANES_STEP
     return 0;
 }
 

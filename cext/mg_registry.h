@@ -18,10 +18,12 @@ typedef int (*mg_work)(mg_int *sz_arg, mg_int *sz_res, mg_int *sz_iw, mg_int *sz
 
 /* The SIMD lanes variant of a fast function: L drives per call over structure-of-arrays buffers
  * (element j of lane l at [j * L + l]): x (nx L), y (ny L), c (nc L) -> x_next (nx L),
- * out (nout L); every lane equals fast() bit for bit (modelgen/codegen/emit_lanes.py). One
- * build for the compiler's baseline instruction set and one for AVX2 (x86), picked at run time. */
+ * out (nout L); every lane equals fast() bit for bit (modelgen/codegen/emit_lanes.py). x, y,
+ * x_next and out are double in both precisions (a float variant converts them inside), c is the
+ * variant's precision. One build for the compiler's baseline instruction set and one for AVX2
+ * (x86), picked at run time. */
 typedef void (*mg_lanes_f64)(const double *, const double *, const double *, double *, double *);
-typedef void (*mg_lanes_f32)(const float *, const float *, const float *, float *, float *);
+typedef void (*mg_lanes_f32)(const double *, const double *, const float *, double *, double *);
 #define MG_LANES_F64 8
 #define MG_LANES_F32 16
 #if defined(__GNUC__) || defined(__clang__)
@@ -29,12 +31,12 @@ typedef void (*mg_lanes_f32)(const float *, const float *, const float *, float 
 #if defined(__x86_64__) || defined(__i386__)
 #define MG_LANES_AVX2(s) s##_avx2
 #define MG_LANES_DECLARE(real, s) \
-    void s##_base(const real *, const real *, const real *, real *, real *); \
-    void s##_avx2(const real *, const real *, const real *, real *, real *);
+    void s##_base(const double *, const double *, const real *, double *, double *); \
+    void s##_avx2(const double *, const double *, const real *, double *, double *);
 #else
 #define MG_LANES_AVX2(s) 0
 #define MG_LANES_DECLARE(real, s) \
-    void s##_base(const real *, const real *, const real *, real *, real *);
+    void s##_base(const double *, const double *, const real *, double *, double *);
 #endif
 #else
 #define MG_LANES_BASE(s) 0

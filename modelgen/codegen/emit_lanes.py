@@ -14,6 +14,12 @@ contraction under ISO C): each lane equals the scalar step bit for bit.
 * sqrt and pow go lane by lane through the same libm functions as the scalar code (the
   compiler turns the sqrt loop into a vector square root: sqrt is exact in IEEE 754).
 
+A float variant computes in float but reads x and y and writes x_next and out as double, converting
+each vector on the way in and out (the scalar float run's own casts, so still bit-equal): the
+Python arrays are double, and converting inside the step saves the float staging buffers and
+their separate conversion passes, which cost the float lanes about as much as the step itself
+(the setup values c stay float: the float setup writes them once per drive).
+
 Each generated ``<stem>_lanes.inc`` holds the function once, named ``MG_LANES_NAME(symbol)`` with
 ``MG_LANES_ATTR`` before it; ``<stem>_lanes.c`` includes it twice, as ``..._base`` (the build's
 instruction set: SSE2 on x86-64) and as ``..._avx2`` (``__attribute__((target("avx2")))``, x86
@@ -81,8 +87,10 @@ def emit_lanes_body(f: Any, symbol: str, precision: str) -> tuple[str, dict[str,
           "pow": "powf" if real == "float" else "pow"}
     names = ("x", "y", "c")
     results = ("x_next", "out")
-    sig = ", ".join([f"const {real} *restrict {a}" for a in names]
-                    + [f"{real} *restrict {r}" for r in results])
+    # x, y, x_next, out are double in both precisions (see the module docstring); c is the
+    # variant's own precision
+    sig = ", ".join([f"const {real if a == 'c' else 'double'} *restrict {a}" for a in names]
+                    + [f"double *restrict {r}" for r in results])
     lines = [f"MG_LANES_ATTR void MG_LANES_NAME({symbol}_fast_lanes)({sig})", "{"]
     slots = f.sz_w()
     lines += [f"    mg_v w{k}_{h};" for k in range(slots) for h in range(CHAINS)]
@@ -119,11 +127,17 @@ def _statement(op: str, i: list[int], o: list[int], h: int, f: Any, k: int, real
                fn: dict[str, str], zero: str, one: str, splat: Any) -> str:
     """The C statement of instruction ``k`` for chain ``h`` (lanes h width .. (h + 1) width)."""
     lanes = width * CHAINS
+    converted = real == "float"  # float arithmetic over double x, y, x_next, out
     if op == "OP_INPUT":
-        return f"memcpy(&w{o[0]}_{h}, {names[i[0]]} + {i[1] * lanes + h * width}, sizeof(mg_v));"
+        at = f"{names[i[0]]} + {i[1] * lanes + h * width}"
+        if converted and names[i[0]] != "c":
+            return f"MG_IN(w{o[0]}_{h}, {at});"
+        return f"memcpy(&w{o[0]}_{h}, {at}, sizeof(mg_v));"
     if op == "OP_OUTPUT":
-        return (f"memcpy({results[o[0]]} + {o[1] * lanes + h * width}, &w{i[0]}_{h}, "
-                "sizeof(mg_v));")
+        at = f"{results[o[0]]} + {o[1] * lanes + h * width}"
+        if converted:
+            return f"MG_OUT({at}, w{i[0]}_{h});"
+        return f"memcpy({at}, &w{i[0]}_{h}, sizeof(mg_v));"
     a = [f"w{j}_{h}" for j in i]
     w = f"w{o[0]}_{h}" if o else ""
     binary = {"OP_ADD": "+", "OP_SUB": "-", "OP_MUL": "*", "OP_DIV": "/"}
@@ -156,36 +170,69 @@ def _statement(op: str, i: list[int], o: list[int], h: int, f: Any, k: int, real
                            f"{f.name()})")
 
 
+# A float variant's double I/O. Generic: the halves through memcpy (SSE2 gets cvtpd2ps and
+# cvtps2pd on registers). AVX2 by intrinsics: GCC 12 splits a generic float-to-double
+# conversion of 4 lanes into pairs even under AVX2.
+_GENERIC_IO = """#define MG_IN(w, p) do { mg_vdh a_, b_; mg_vh u_, v_; \\
+    memcpy(&a_, (p), sizeof a_); memcpy(&b_, (p) + 4, sizeof b_); \\
+    u_ = __builtin_convertvector(a_, mg_vh); \\
+    v_ = __builtin_convertvector(b_, mg_vh); memcpy(&(w), &u_, sizeof u_); \\
+    memcpy((char *)&(w) + sizeof u_, &v_, sizeof v_); } while (0)
+#define MG_OUT(p, w) do { mg_vh u_, v_; mg_vdh a_, b_; memcpy(&u_, &(w), sizeof u_); \\
+    memcpy(&v_, (const char *)&(w) + sizeof u_, sizeof v_); \\
+    a_ = __builtin_convertvector(u_, mg_vdh); b_ = __builtin_convertvector(v_, mg_vdh); \\
+    memcpy((p), &a_, sizeof a_); memcpy((p) + 4, &b_, sizeof b_); } while (0)
+"""
+_AVX2_IO = """#include <immintrin.h>
+#define MG_IN(w, p) ((w) = (mg_v)_mm256_insertf128_ps( \\
+    _mm256_castps128_ps256(_mm256_cvtpd_ps(_mm256_loadu_pd(p))), \\
+    _mm256_cvtpd_ps(_mm256_loadu_pd((p) + 4)), 1))
+#define MG_OUT(p, w) ( \\
+    _mm256_storeu_pd((p), _mm256_cvtps_pd(_mm256_castps256_ps128((__m256)(w)))), \\
+    _mm256_storeu_pd((p) + 4, _mm256_cvtps_pd(_mm256_extractf128_ps((__m256)(w), 1))))
+"""
+
+
 def lanes_wrapper(stem: str, precision: str, banner: str) -> str:
     """The ``<stem>_lanes.c`` that builds the ``.inc`` for the baseline and the AVX2 ISA."""
     real = "float" if precision == "f32" else "double"
     mask = "int" if precision == "f32" else "long long"
     lanes = LANES[precision]
     abs_mask = "0x7fffffff" if precision == "f32" else "0x7fffffffffffffffLL"
+    vd = vd_note = base_io = avx2_io = undef_io = ""
+    if precision == "f32":
+        vd_note = (";\n * MG_IN / MG_OUT: 8 doubles to and from one vector, as two halves of 4 "
+                   "(a single\n * 8-double vector type makes GCC 12 move every element through "
+                   "the stack)")
+        vd = ("\ntypedef float mg_vh __attribute__((vector_size(16)));"
+              "\ntypedef double mg_vdh __attribute__((vector_size(32)));")
+        base_io = _GENERIC_IO
+        avx2_io = _AVX2_IO
+        undef_io = "#undef MG_IN\n#undef MG_OUT\n"
     return f"""{banner}#if defined(__GNUC__) || defined(__clang__)
 #include <math.h>
 #include <string.h>
 
 /* {lanes} lanes of {real}: {CHAINS} chains of one 32-byte vector ({VECTOR[precision]} lanes each);
- * the vector, its comparison mask, a select on the mask. */
-typedef {real} mg_v __attribute__((vector_size(32)));
+ * the vector, its comparison mask, a select on the mask{vd_note}. */
+typedef {real} mg_v __attribute__((vector_size(32)));{vd}
 typedef {mask} mg_m __attribute__((vector_size(32)));
 #define MG_SEL(m, a, b) ((mg_v)(((m) & (mg_m)(a)) | (~(m) & (mg_m)(b))))
 #define MG_ABS_MASK (({mask}){abs_mask})
 
-#define MG_LANES_ATTR
+{base_io}#define MG_LANES_ATTR
 #define MG_LANES_NAME(s) s##_base
 #include "{stem}_lanes.inc"
 #undef MG_LANES_ATTR
 #undef MG_LANES_NAME
-
+{undef_io}
 #if defined(__x86_64__) || defined(__i386__)
-#define MG_LANES_ATTR __attribute__((target("avx2")))
+{avx2_io}#define MG_LANES_ATTR __attribute__((target("avx2")))
 #define MG_LANES_NAME(s) s##_avx2
 #include "{stem}_lanes.inc"
 #undef MG_LANES_ATTR
 #undef MG_LANES_NAME
-#endif
+{undef_io}#endif
 #else
 typedef int mg_lanes_unavailable; /* ISO C forbids an empty translation unit */
 #endif
