@@ -81,6 +81,19 @@ def test_divider_floor_is_measured():
         (28 * floor["vector_divide_ns"] + 8 * floor["vector_sqrt_ns"]) / 4)
 
 
+def test_arithmetic_floor_and_simd_ceiling_come_from_the_multiply_add_probe():
+    probe = speed.divider_probe("f64", None)
+    ops = {"operations": 412, "divides": 8, "sqrt": 8, "pow": 0}
+    # 396 plain operations, each half a vector multiply-add pair shared by 4 lanes
+    assert speed._arithmetic_floor_ns(ops, 8, "f64") == pytest.approx(
+        396 * probe["vector_mul_add_ns"] / 8 + speed._floor_ns(ops, 8, "f64"))
+    ceiling = speed.simd_ceiling("f64", None)
+    assert ceiling == pytest.approx(4 * probe["scalar_mul_add_ns"] / probe["vector_mul_add_ns"])
+    # a 4-double vector does the work of at most about 4 scalar operations, and no core runs
+    # a vector slower than half a scalar one per element (loose: these are timings)
+    assert 0.5 < ceiling < 8.0
+
+
 def test_the_memory_floor_is_the_bytes_written_at_the_write_bandwidth():
     bandwidth = speed.write_bandwidth()
     assert 1e8 < bandwidth < 1e12  # bytes per second: 0.1 to 1000 GB/s

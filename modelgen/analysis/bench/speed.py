@@ -34,10 +34,14 @@ running the same generated step function over the same samples are timed, each t
 
 The samples are the vehicle's benchmark scenario's measured coordinates (lcpc-plates for the
 cars, simulated over 200 m, then mirrored end to end up to N samples so the signal stays
-continuous). Per observer also: the lanes' two floors, ``floor_ns`` (their divides and square
-roots at the measured throughput of 32-byte vector divides and roots) and ``memory_floor_ns``
-(the bytes written per sample-lane at the measured write bandwidth). Ratios are reported
-against the goals:
+continuous). Per observer also: the lanes' floors, ``floor_ns`` (their divides and square
+roots at the measured throughput of 32-byte vector divides and roots), ``arithmetic_floor_ns``
+(that plus every other operation at the measured vector multiply-add throughput) and
+``memory_floor_ns`` (the bytes written per sample-lane at the measured write bandwidth); the
+machine's ``simd_ceiling`` (a vector's multiply-adds over scalar ones: what the lanes can gain
+over the scalar core at most when both are bound by arithmetic); and the lanes against today's
+pre-inlining file (``c_loop_legacy_vs_lanes``, ``..._cached``). Ratios are reported against
+the goals:
 the batch run within 1.2x of the C loop, at least 40x faster than CasADi's VM and 500x faster
 than the oracle, and about 150 ns or less per full-car sample. Timings are measured, never
 asserted: compare ratios from one run on one machine.
@@ -442,6 +446,12 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
               "extension_vs_lanes_road": ext / ns["extension_lanes_road"] if lanes else None,
               "extension_vs_lanes_cached": (ns["extension_run_cached"]
                                             / ns["extension_lanes_cached"] if lanes else None),
+              # the issue's basis: lanes against today's (pre-inlining) file in a plain C loop
+              "c_loop_legacy_vs_lanes": (ns["c_loop_legacy"] / ns["extension_lanes"]
+                                         if lanes and ns["c_loop_legacy"] else None),
+              "c_loop_legacy_vs_lanes_cached": (ns["c_loop_legacy"]
+                                                / ns["extension_lanes_cached"]
+                                                if lanes and ns["c_loop_legacy"] else None),
               "casadi_vm_vs_extension": ns["casadi_vm"] / ext,
               "numpy_oracle_vs_extension": ns["numpy_oracle"] / ext,
               "python_step_vs_extension": ns["python_step"] / ext}
@@ -450,6 +460,10 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
             "ops_per_fast_step": fast_ops, "setup_values": n_c,
             "lanes": {"L": lanes, "isa": info.get("lanes_isa"), "ops_per_sample_lane": lane_ops,
                       "floor_ns": _floor_ns(lane_ops, lanes, precision, info.get("lanes_isa")),
+                      "arithmetic_floor_ns": _arithmetic_floor_ns(lane_ops, lanes, precision,
+                                                                  info.get("lanes_isa")),
+                      "simd_ceiling": simd_ceiling(precision, info.get("lanes_isa"))
+                      if lanes else None,
                       "memory_floor_ns": _memory_floor_ns(info) if lanes else None,
                       "write_bandwidth_gb_s": write_bandwidth() / 1e9,
                       "divider": divider_probe(precision, info.get("lanes_isa"))}}
@@ -558,7 +572,8 @@ def write_bandwidth() -> float:
 
 
 #: Throughput probe of the divider, the floor of the observers' steps: independent vector
-#: (32-byte) divides and square roots, and scalar pow calls, timed inside C.
+#: (32-byte) divides and square roots, and scalar pow calls, timed inside C; and of multiply-add
+#: pairs, scalar and vector, for the arithmetic floor and the SIMD ceiling.
 _DIVIDER_PROBE = r"""
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
@@ -596,6 +611,54 @@ ATTR static double roots(long n) {
     v s = x0 + x1 + x2 + x3;
     return s[0] == 12345.0 ? -1.0 : t / (4.0 * n);
 }
+/* Multiply-add pairs (no contraction under ISO C: a multiply then an add) in independent
+ * chains, enough of them that the pipes, not the chain latency, set the pace on common cores
+ * (14 scalar, 12 vector: at most 16 registers with b and c): the throughput of the steps'
+ * bulk arithmetic, scalar and as 32-byte vectors. The scalar chains sit behind an empty asm
+ * per iteration so the compiler cannot pack them into vectors itself. */
+#if defined(__x86_64__) || defined(__i386__)
+#define KEEP(a, b) __asm__ volatile("" : "+x"(a), "+x"(b))
+#elif defined(__aarch64__)
+#define KEEP(a, b) __asm__ volatile("" : "+w"(a), "+w"(b))
+#else
+#define KEEP(a, b) (void)0
+#endif
+#define MUL_ADD(x) x = x * b + c
+static double scalar_mul_adds(long n) {
+    volatile REAL vb = (REAL)0.999999, vc = (REAL)1e-7; REAL b = vb, c = vc;
+    REAL x[14];
+    for (int j = 0; j < 14; ++j) x[j] = (REAL)(1 + j);
+    REAL x0 = x[0], x1 = x[1], x2 = x[2], x3 = x[3], x4 = x[4], x5 = x[5], x6 = x[6];
+    REAL x7 = x[7], x8 = x[8], x9 = x[9], x10 = x[10], x11 = x[11], x12 = x[12], x13 = x[13];
+    double t = now();
+    for (long i = 0; i < n; ++i) {
+        MUL_ADD(x0); MUL_ADD(x1); MUL_ADD(x2); MUL_ADD(x3); MUL_ADD(x4); MUL_ADD(x5);
+        MUL_ADD(x6); MUL_ADD(x7); MUL_ADD(x8); MUL_ADD(x9); MUL_ADD(x10); MUL_ADD(x11);
+        MUL_ADD(x12); MUL_ADD(x13);
+        KEEP(x0, x1); KEEP(x2, x3); KEEP(x4, x5); KEEP(x6, x7); KEEP(x8, x9); KEEP(x10, x11);
+        KEEP(x12, x13);
+    }
+    t = now() - t;
+    REAL s = x0 + x1 + x2 + x3 + x4 + x5 + x6 + x7 + x8 + x9 + x10 + x11 + x12 + x13;
+    return s == 12345.0 ? -1.0 : t / (14.0 * n);
+}
+/* In registers of the instruction set (32 bytes with AVX2, 16 without: GCC keeps a generic
+ * vector wider than the registers in memory), the time scaled to 32 bytes. */
+typedef REAL vm __attribute__((vector_size(VBYTES)));
+ATTR static double vector_mul_adds(long n) {
+    volatile REAL vb = (REAL)0.999999, vc = (REAL)1e-7; vm b = {0}, c = {0};
+    b += vb; c += vc;
+    vm x0 = b + 1, x1 = b + 2, x2 = b + 3, x3 = b + 4, x4 = b + 5, x5 = b + 6, x6 = b + 7,
+       x7 = b + 8, x8 = b + 9, x9 = b + 10, x10 = b + 11, x11 = b + 12;
+    double t = now();
+    for (long i = 0; i < n; ++i) {
+        MUL_ADD(x0); MUL_ADD(x1); MUL_ADD(x2); MUL_ADD(x3); MUL_ADD(x4); MUL_ADD(x5);
+        MUL_ADD(x6); MUL_ADD(x7); MUL_ADD(x8); MUL_ADD(x9); MUL_ADD(x10); MUL_ADD(x11);
+    }
+    t = now() - t;
+    vm s = x0 + x1 + x2 + x3 + x4 + x5 + x6 + x7 + x8 + x9 + x10 + x11;
+    return s[0] == 12345.0 ? -1.0 : t / (12.0 * n) * (32.0 / VBYTES);
+}
 static double powers(long n) {
     volatile REAL x = (REAL)1.7, e = (REAL)(1.0 / 3.0); REAL s = 0;
     double t = now();
@@ -606,7 +669,9 @@ static double powers(long n) {
 double mg_divider_probe(int which) {
     double best = 1e300;
     for (int r = 0; r < 5; ++r) {
-        double t = which == 0 ? divides(200000) : which == 1 ? roots(200000) : powers(200000);
+        double t = which == 0 ? divides(200000) : which == 1 ? roots(200000)
+                   : which == 2 ? powers(200000) : which == 3 ? scalar_mul_adds(1000000)
+                   : vector_mul_adds(1000000);
         if (t < best) best = t;
     }
     return best;
@@ -624,7 +689,8 @@ def divider_probe(precision: str, isa: str | None) -> dict[str, float] | None:
     single = precision == "f32"
     defines = [f"-DREAL={'float' if single else 'double'}",
                f"-DSQRT={'sqrtf' if single else 'sqrt'}", f"-DPOW={'powf' if single else 'pow'}",
-               "-DATTR=__attribute__((target(\"avx2\")))" if isa == "avx2" else "-DATTR="]
+               "-DATTR=__attribute__((target(\"avx2\")))" if isa == "avx2" else "-DATTR=",
+               f"-DVBYTES={32 if isa == 'avx2' else 16}"]
     if isa == "avx2":  # GCC and Clang name AVX's vector square roots so
         defines.append(f"-DVSQRT=__builtin_ia32_sqrtp{'s' if single else 'd'}256")
     with tempfile.TemporaryDirectory(prefix="modelgen-probe-") as tmp:
@@ -639,7 +705,9 @@ def divider_probe(precision: str, isa: str | None) -> dict[str, float] | None:
         probe.mg_divider_probe.restype = ctypes.c_double
         return {"vector_divide_ns": probe.mg_divider_probe(0),
                 "vector_sqrt_ns": probe.mg_divider_probe(1),
-                "pow_ns": probe.mg_divider_probe(2)}
+                "pow_ns": probe.mg_divider_probe(2),
+                "scalar_mul_add_ns": probe.mg_divider_probe(3),
+                "vector_mul_add_ns": probe.mg_divider_probe(4)}
 
 
 def _floor_ns(ops: dict[str, int], lanes: int, precision: str = "f64",
@@ -657,6 +725,34 @@ def _floor_ns(ops: dict[str, int], lanes: int, precision: str = "f64",
     width = 8 if precision == "f32" else 4
     return ((ops["divides"] * probe["vector_divide_ns"] + ops["sqrt"] * probe["vector_sqrt_ns"])
             / width + ops["pow"] * probe["pow_ns"])
+
+
+def _arithmetic_floor_ns(ops: dict[str, int], lanes: int, precision: str = "f64",
+                         isa: str | None = None) -> float | None:
+    """The lanes' arithmetic floor per sample-lane (ns): every operation of the step other than
+    the divides, roots and pows at the measured throughput of a 32-byte vector multiply or add
+    (half a multiply-add pair of :func:`divider_probe`), shared by the lanes of a vector, plus
+    :func:`_floor_ns`. Loads, stores and selects are left out: a bound, not a prediction."""
+    divider = _floor_ns(ops, lanes, precision, isa)
+    probe = divider_probe(precision, isa)
+    if divider is None or probe is None:
+        return None
+    width = 8 if precision == "f32" else 4
+    plain = ops["operations"] - ops["divides"] - ops["sqrt"] - ops["pow"]
+    return plain * probe["vector_mul_add_ns"] / 2 / width + divider
+
+
+def simd_ceiling(precision: str, isa: str | None) -> float | None:
+    """How many times faster than scalar code a 32-byte vector can do multiply-adds on this
+    machine: elements per vector times scalar over vector ns per pair (:func:`divider_probe`).
+    It bounds the lanes' gain over the scalar core when both are bound by arithmetic: 4 (double)
+    and 8 (float) on a core with full-width AVX2 units, half that where a 32-byte operation
+    is split into two 16-byte ones (AMD Zen 1)."""
+    probe = divider_probe(precision, isa)
+    if probe is None or probe["vector_mul_add_ns"] <= 0:
+        return None
+    width = 8 if precision == "f32" else 4
+    return width * probe["scalar_mul_add_ns"] / probe["vector_mul_add_ns"]
 
 
 def _split_counts(f: Any) -> tuple[int, int, dict[str, int]]:
@@ -682,8 +778,8 @@ def table(results: dict[str, Any]) -> str:
     head = (f"{'observer':20s}" + "".join(f"{c.replace('extension_', 'ext_'):>16s}"
                                           for c in cols)
             + f"{'ops':>7s}{'ext/C':>8s}{'legacy/C':>9s}{'ext/lanes':>10s}{'ext/road':>9s}"
-            f"{'cached':>8s}"
-            f"{'floor':>7s}{'memory':>7s}{'VM/ext':>8s}{'oracle/ext':>11s}")
+            f"{'cached':>8s}{'leg/lanes':>10s}{'leg/cached':>11s}"
+            f"{'floor':>7s}{'arith':>7s}{'memory':>7s}{'VM/ext':>8s}{'oracle/ext':>11s}")
     lines = [f"modelgen bench speed: {results['vehicle']}, ns per sample "
              f"({results['samples']} samples; VM {results['vm_samples']}, oracle "
              f"{results['oracle_samples']}; best of {results['repeat']})", head]
@@ -697,12 +793,18 @@ def table(results: dict[str, Any]) -> str:
         lanes, cached = q.get("extension_vs_lanes"), q.get("extension_vs_lanes_cached")
         road = q.get("extension_vs_lanes_road")
         floor, memory = r["lanes"].get("floor_ns"), r["lanes"].get("memory_floor_ns")
+        arith = r["lanes"].get("arithmetic_floor_ns")
+        leg_lanes, leg_cached = q.get("c_loop_legacy_vs_lanes"), q.get(
+            "c_loop_legacy_vs_lanes_cached")
         lines.append(f"{name:20s}{cells}{r['ops_per_step']:7d}{c_ratio}"
                      + (f"{legacy:9.2f}" if legacy else f"{'n/a':>9s}")
                      + (f"{lanes:10.2f}" if lanes else f"{'n/a':>10s}")
                      + (f"{road:9.2f}" if road else f"{'n/a':>9s}")
                      + (f"{cached:8.2f}" if cached else f"{'n/a':>8s}")
+                     + (f"{leg_lanes:10.2f}" if leg_lanes else f"{'n/a':>10s}")
+                     + (f"{leg_cached:11.2f}" if leg_cached else f"{'n/a':>11s}")
                      + (f"{floor:7.1f}" if floor is not None else f"{'n/a':>7s}")
+                     + (f"{arith:7.1f}" if arith is not None else f"{'n/a':>7s}")
                      + (f"{memory:7.1f}" if memory is not None else f"{'n/a':>7s}")
                      + f"{q['casadi_vm_vs_extension']:8.0f}"
                      f"{q['numpy_oracle_vs_extension']:11.0f}")
@@ -713,8 +815,13 @@ def table(results: dict[str, Any]) -> str:
                      "ext_lanes in ns per sample-lane, every state and output written "
                      "(_road: the road only) "
                      f"(_cached: {CACHED_SAMPLES} samples per drive, in cache); floor: the "
-                     "lanes' divides and roots, memory: their writes at "
-                     f"{first.get('write_bandwidth_gb_s', 0.0):.1f} GB/s (ns per sample-lane)")
+                     "lanes' divides and roots, arith: all their arithmetic, memory: their "
+                     f"writes at {first.get('write_bandwidth_gb_s', 0.0):.1f} GB/s (ns per "
+                     "sample-lane); leg/: today's pre-inlining file in a C loop over the lanes")
+        if first.get("simd_ceiling"):
+            lines.append(f"SIMD ceiling on this machine: {first['simd_ceiling']:.1f}x (a 32-byte "
+                         "vector's multiply-adds over scalar ones: the lanes' most over the "
+                         "scalar core when both are bound by arithmetic)")
     g = results["goals"]
     lines.append(f"goals: ext/C <= {g['extension_vs_c_loop_max']}, VM/ext >= "
                  f"{g['casadi_vm_vs_extension_min']:.0f}, oracle/ext >= "
