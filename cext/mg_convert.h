@@ -1,8 +1,9 @@
-/* float <-> double over n values for the scalar float runs (the lanes convert inside): blocks
- * of 16 with a compile-time inner trip count, so the compiler converts whole vectors (cvtps2pd, cvtpd2ps:
- * the scalar casts' IEEE results, so the float runs stay bit-equal to the float core), then
- * the tail one by one; an AVX2 copy next to the baseline on x86 (mg_convert_avx2 picks one).
- * Element by element the conversions cost more than the float step itself. */
+/* float <-> double over n values for the float runs (scalar, and the lanes' road-only runs):
+ * blocks of 16 with a compile-time inner trip count, so the compiler converts whole vectors
+ * (cvtps2pd, cvtpd2ps: the scalar casts' IEEE results, so the float runs stay bit-equal to the
+ * float core), then the tail one by one; an AVX2 copy next to the baseline on x86
+ * (mg_convert_avx2 picks one). Element by element the conversions cost more than the float
+ * step itself. */
 #ifndef MG_CONVERT_H
 #define MG_CONVERT_H
 

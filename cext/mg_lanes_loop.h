@@ -11,17 +11,25 @@
 #ifndef MG_LANES_LOOP_H
 #define MG_LANES_LOOP_H
 
+#include "mg_convert.h"
 #include "mg_registry.h"
 
 /* Needs work_t and Py_ssize_t: included by modelgen_core.c after work_alloc. */
 
-/* The lanes function of an entry for this CPU (AVX2 when it has it), or 0. */
+/* Whether the lanes run their AVX2 build: the CPU has AVX2, unless MODELGEN_LANES_ISA=base
+ * asks for the baseline build (to compare the two, or to rule the AVX2 code out), read once. */
 static int mg_have_avx2(void) {
+    static int avx2 = -1;  /* a race here only writes the same value twice */
+    if (avx2 < 0) {
+        const char *isa = getenv("MODELGEN_LANES_ISA");
 #if (defined(__GNUC__) || defined(__clang__)) && (defined(__x86_64__) || defined(__i386__))
-    return __builtin_cpu_supports("avx2");
+        avx2 = !(isa && strcmp(isa, "base") == 0) && __builtin_cpu_supports("avx2");
 #else
-    return 0;
+        (void)isa;
+        avx2 = 0;
 #endif
+    }
+    return avx2;
 }
 
 static const char *mg_lanes_isa(const mg_entry *e) {
@@ -65,13 +73,15 @@ static int mg_lanes_setup(const mg_entry *e, work_t *m, Py_ssize_t g, int L, con
 /* Run G groups of L drives, every array in the lanes layout (element j of lane l of a row at
  * [j * L + l]): x0 (G, nx, L), Y (G, N, ny, L), p (G L, np), dt (G L). With cols == NULL:
  * X (G, N, nx, L) and OUT (G, N, nout, L), every state and output of every sample; the lanes
- * function reads the previous row of X and writes the next rows of X and OUT in place (the
- * float variants too: they convert inside). With cols (ncols output indices): X (G, nx, L)
+ * function reads the previous row of X and writes the next rows of X and OUT in place (a
+ * float variant's double build converts inside). With cols (ncols output indices): X (G, nx, L)
  * receives the state after the last sample and OUT (G, N, ncols, L) the selected outputs only;
  * the states and the full output row stay in two rows of `buf` (in cache), so the memory
- * traffic per sample is y in, ncols values out.
- * Work memory: `m` (work_alloc) and `buf` of nc + 2 nx + nout doubles per lane, 64-byte
- * aligned (c in the variant's precision, two state rows, one output row).
+ * traffic per sample is y in, ncols values out (a float variant runs its all-float build over
+ * float rows there and converts y in and the selected outputs out).
+ * Work memory: `m` (work_alloc) and `buf` of nc + 2 nx + ny + nout + ncols doubles per lane,
+ * 64-byte aligned (c in the variant's precision, two state rows, a float y row, one output row,
+ * a float row of the selected outputs).
  * Returns 0, or -1 when a setup call fails. */
 static int mg_lanes_run(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G, Py_ssize_t N,
                         const double *x0, const double *Y, const double *p, const double *dt,
@@ -84,8 +94,14 @@ static int mg_lanes_run(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G, P
                                                                 : e->lanes_f64_base) : 0;
     mg_lanes_f32 f32 = e->fast_f32 ? (avx2 && e->lanes_f32_avx2 ? e->lanes_f32_avx2
                                                                 : e->lanes_f32_base) : 0;
+    mg_lanes_f32f f32f = e->fast_f32 ? (avx2 && e->lanes_f32f_avx2 ? e->lanes_f32f_avx2
+                                                                   : e->lanes_f32f_base) : 0;
     void *c = buf;  /* sized as doubles in both precisions: the rows after it stay aligned */
     double *xa = (double *)buf + (Py_ssize_t)nc * L, *xb = xa + sx, *out = xb + sx;
+    /* the all-float rows of a float variant's road-only run, in the same space */
+    float *fa = (float *)xa, *fb = fa + sx, *fy = fb + sx, *fo = fy + sy, *fs = fo + so;
+    mg_narrow_f narrow = avx2 ? mg_narrow_avx2 : mg_narrow_base;
+    mg_widen_f widen = avx2 ? mg_widen_avx2 : mg_widen_base;
 #define MG_LANES_STEP(xp, yp, xn, op) \
     (f64 ? f64(xp, yp, (const double *)c, xn, op) : f32(xp, yp, (const float *)c, xn, op))
     for (Py_ssize_t g = 0; g < G; ++g) {
@@ -96,6 +112,20 @@ static int mg_lanes_run(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G, P
         if (!cols) {
             for (Py_ssize_t k = 0; k < N; ++k)
                 MG_LANES_STEP(k ? Xg + (k - 1) * sx : xg, Yg + k * sy, Xg + k * sx, Og + k * so);
+            continue;
+        }
+        if (!f64) {  /* float rows in the cache; y narrowed in, the selection widened out */
+            narrow(fa, xg, sx);
+            for (Py_ssize_t k = 0; k < N; ++k) {
+                narrow(fy, Yg + k * sy, sy);
+                f32f(fa, fy, (const float *)c, fb, fo);
+                for (int j = 0; j < ncols; ++j)
+                    memcpy(fs + (Py_ssize_t)j * L, fo + (Py_ssize_t)cols[j] * L,
+                           (size_t)L * sizeof(float));
+                widen(Og + k * ss, fs, ss);
+                float *t = fa; fa = fb; fb = t;
+            }
+            widen(Xg, fa, sx);
             continue;
         }
         memcpy(xa, xg, (size_t)sx * sizeof(double));

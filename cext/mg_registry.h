@@ -24,24 +24,26 @@ typedef int (*mg_work)(mg_int *sz_arg, mg_int *sz_res, mg_int *sz_iw, mg_int *sz
  * (x86), picked at run time. */
 typedef void (*mg_lanes_f64)(const double *, const double *, const double *, double *, double *);
 typedef void (*mg_lanes_f32)(const double *, const double *, const float *, double *, double *);
+/* ... and a float variant's all-float build (x, y, x_next, out float too) */
+typedef void (*mg_lanes_f32f)(const float *, const float *, const float *, float *, float *);
 #define MG_LANES_F64 8
 #define MG_LANES_F32 16
 #if defined(__GNUC__) || defined(__clang__)
 #define MG_LANES_BASE(s) s##_base
 #if defined(__x86_64__) || defined(__i386__)
 #define MG_LANES_AVX2(s) s##_avx2
-#define MG_LANES_DECLARE(real, s) \
-    void s##_base(const double *, const double *, const real *, double *, double *); \
-    void s##_avx2(const double *, const double *, const real *, double *, double *);
+#define MG_LANES_DECLARE(io, real, s) \
+    void s##_base(const io *, const io *, const real *, io *, io *); \
+    void s##_avx2(const io *, const io *, const real *, io *, io *);
 #else
 #define MG_LANES_AVX2(s) 0
-#define MG_LANES_DECLARE(real, s) \
-    void s##_base(const double *, const double *, const real *, double *, double *);
+#define MG_LANES_DECLARE(io, real, s) \
+    void s##_base(const io *, const io *, const real *, io *, io *);
 #endif
 #else
 #define MG_LANES_BASE(s) 0
 #define MG_LANES_AVX2(s) 0
-#define MG_LANES_DECLARE(real, s)
+#define MG_LANES_DECLARE(io, real, s)
 #endif
 
 typedef struct {
@@ -53,6 +55,7 @@ typedef struct {
     const char *layout_hash; /* sha256 of the layout's names, checked by the Python side */
     mg_lanes_f64 lanes_f64_base, lanes_f64_avx2; /* or 0: no lanes variant */
     mg_lanes_f32 lanes_f32_base, lanes_f32_avx2;
+    mg_lanes_f32f lanes_f32f_base, lanes_f32f_avx2;
 } mg_entry;
 
 /* The model of a vehicle: out = [M, B, K (n_q x n_q each), C, D (n_q x n_u each), static tyre

@@ -407,7 +407,8 @@ static PyObject *core_run_lanes(PyObject *self, PyObject *args) {
     {
         work_t m;
         if (work_alloc(e, &m)) goto r6;
-        size_t per_lane = (size_t)(2 * e->nx + (e->nc > 0 ? e->nc : 1) + e->nout);
+        size_t per_lane = (size_t)(2 * e->nx + e->ny + (e->nc > 0 ? e->nc : 1) + e->nout
+                                   + (cols ? ncols : 0));
         /* 64-byte aligned: every row of L lanes then starts a cache line (a vector split
          * across two lines costs the lanes about a quarter of their speed) */
         char *raw = calloc(per_lane * (size_t)L * sizeof(double) + 64, 1);

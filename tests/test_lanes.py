@@ -10,6 +10,7 @@ import dataclasses
 import os
 import shutil
 import subprocess
+import sys
 from functools import cache
 
 import numpy as np
@@ -90,6 +91,36 @@ def test_road_only_lanes_equal_the_scalar_core(vehicle, precision):
                 continue
             for road, u in zip(obs.run_roads(ms), expected, strict=True):
                 np.testing.assert_array_equal(road, u, err_msg=f"{obs.core_name} checked")
+
+
+_BASELINE_CHECK = """
+import numpy as np
+from modelgen.estimation.observer import Observer
+from tests.test_lanes import drives
+ms = drives("full_car")
+for method in ("sta", "smo1", "hosm"):
+    for precision in ("f64", "f32"):
+        obs = Observer("full_car", method, "implicit", precision=precision)
+        assert obs.core.info(obs.core_name)["lanes_isa"] in ("sse2", "base")
+        ones = [obs.run(m, check=False) for m in ms]
+        for est, one in zip(obs.run_many(ms, check=False), ones, strict=True):
+            assert np.array_equal(est.states, one.states) and np.array_equal(est.zeta, one.zeta)
+        for road, one in zip(obs.run_roads(ms, check=False), ones, strict=True):
+            assert np.array_equal(road, one.u)
+print("ok")
+"""
+
+
+def test_the_baseline_lanes_build_equals_the_scalar_core_too():
+    """MODELGEN_LANES_ISA=base runs the lanes' baseline build (SSE2 on x86-64) instead of the
+    AVX2 one a test machine picks: its every lane, full and road-only (a float variant's
+    all-float build), equals the scalar core bit for bit as well."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = {**os.environ, "MODELGEN_LANES_ISA": "base",
+           "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run([sys.executable, "-c", _BASELINE_CHECK], env=env, cwd=root,
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-2000:]
 
 
 def test_run_lanes_with_columns_keeps_the_last_state_and_the_columns():

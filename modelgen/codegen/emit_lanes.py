@@ -14,11 +14,13 @@ contraction under ISO C): each lane equals the scalar step bit for bit.
 * sqrt and pow go lane by lane through the same libm functions as the scalar code (the
   compiler turns the sqrt loop into a vector square root: sqrt is exact in IEEE 754).
 
-A float variant computes in float but reads x and y and writes x_next and out as double, converting
-each vector on the way in and out (the scalar float run's own casts, so still bit-equal): the
-Python arrays are double, and converting inside the step saves the float staging buffers and
-their separate conversion passes, which cost the float lanes about as much as the step itself
-(the setup values c stay float: the float setup writes them once per drive).
+A float variant computes in float and is built twice. Once it reads x and y and writes x_next and
+out as double, converting each vector on the way in and out (the scalar float run's own casts,
+so still bit-equal): the Python arrays are double, and converting inside the step saves float
+staging buffers and their separate conversion passes (the run writing every state and output
+uses it). Once (``..._fio``) all in float, for the run writing the road only: its states and
+outputs stay in float buffers in the cache, and only the few selected outputs are converted.
+The setup values c are float in both (the float setup writes them once per drive).
 
 Each generated ``<stem>_lanes.inc`` holds the function once, named ``MG_LANES_NAME(symbol)`` with
 ``MG_LANES_ATTR`` before it; ``<stem>_lanes.c`` includes it twice, as ``..._base`` (the build's
@@ -87,10 +89,11 @@ def emit_lanes_body(f: Any, symbol: str, precision: str) -> tuple[str, dict[str,
           "pow": "powf" if real == "float" else "pow"}
     names = ("x", "y", "c")
     results = ("x_next", "out")
-    # x, y, x_next, out are double in both precisions (see the module docstring); c is the
-    # variant's own precision
-    sig = ", ".join([f"const {real if a == 'c' else 'double'} *restrict {a}" for a in names]
-                    + [f"double *restrict {r}" for r in results])
+    # x, y, x_next, out: double, or MG_IO for a float variant (see the module docstring); c:
+    # the variant's own precision
+    io = "MG_IO" if real == "float" else "double"
+    sig = ", ".join([f"const {real if a == 'c' else io} *restrict {a}" for a in names]
+                    + [f"{io} *restrict {r}" for r in results])
     lines = [f"MG_LANES_ATTR void MG_LANES_NAME({symbol}_fast_lanes)({sig})", "{"]
     slots = f.sz_w()
     lines += [f"    mg_v w{k}_{h};" for k in range(slots) for h in range(CHAINS)]
@@ -173,7 +176,8 @@ def _statement(op: str, i: list[int], o: list[int], h: int, f: Any, k: int, real
 # A float variant's double I/O. Generic: the halves through memcpy (SSE2 gets cvtpd2ps and
 # cvtps2pd on registers). AVX2 by intrinsics: GCC 12 splits a generic float-to-double
 # conversion of 4 lanes into pairs even under AVX2.
-_GENERIC_IO = """#define MG_IN(w, p) do { mg_vdh a_, b_; mg_vh u_, v_; \\
+_GENERIC_IO = """#define MG_IO double
+#define MG_IN(w, p) do { mg_vdh a_, b_; mg_vh u_, v_; \\
     memcpy(&a_, (p), sizeof a_); memcpy(&b_, (p) + 4, sizeof b_); \\
     u_ = __builtin_convertvector(a_, mg_vh); \\
     v_ = __builtin_convertvector(b_, mg_vh); memcpy(&(w), &u_, sizeof u_); \\
@@ -183,7 +187,17 @@ _GENERIC_IO = """#define MG_IN(w, p) do { mg_vdh a_, b_; mg_vh u_, v_; \\
     a_ = __builtin_convertvector(u_, mg_vdh); b_ = __builtin_convertvector(v_, mg_vdh); \\
     memcpy((p), &a_, sizeof a_); memcpy((p) + 4, &b_, sizeof b_); } while (0)
 """
+_FLOAT_IO = """#define MG_IO float
+#define MG_IN(w, p) memcpy(&(w), (p), sizeof(mg_v))
+#define MG_OUT(p, w) memcpy((p), &(w), sizeof(mg_v))
+#define MG_LANES_ATTR{attr}
+#define MG_LANES_NAME(s) s##_fio_{suffix}
+#include "{stem}_lanes.inc"
+#undef MG_LANES_ATTR
+#undef MG_LANES_NAME
+{undef}"""
 _AVX2_IO = """#include <immintrin.h>
+#define MG_IO double
 #define MG_IN(w, p) ((w) = (mg_v)_mm256_insertf128_ps( \\
     _mm256_castps128_ps256(_mm256_cvtpd_ps(_mm256_loadu_pd(p))), \\
     _mm256_cvtpd_ps(_mm256_loadu_pd((p) + 4)), 1))
@@ -199,7 +213,7 @@ def lanes_wrapper(stem: str, precision: str, banner: str) -> str:
     mask = "int" if precision == "f32" else "long long"
     lanes = LANES[precision]
     abs_mask = "0x7fffffff" if precision == "f32" else "0x7fffffffffffffffLL"
-    vd = vd_note = base_io = avx2_io = undef_io = ""
+    vd = vd_note = base_io = avx2_io = undef_io = fio_base = fio_avx2 = ""
     if precision == "f32":
         vd_note = (";\n * MG_IN / MG_OUT: 8 doubles to and from one vector, as two halves of 4 "
                    "(a single\n * 8-double vector type makes GCC 12 move every element through "
@@ -208,7 +222,10 @@ def lanes_wrapper(stem: str, precision: str, banner: str) -> str:
               "\ntypedef double mg_vdh __attribute__((vector_size(32)));")
         base_io = _GENERIC_IO
         avx2_io = _AVX2_IO
-        undef_io = "#undef MG_IN\n#undef MG_OUT\n"
+        undef_io = "#undef MG_IN\n#undef MG_OUT\n#undef MG_IO\n"
+        fio_base, fio_avx2 = (_FLOAT_IO.format(suffix=sfx, stem=stem, attr=attr, undef=undef_io)
+                              for sfx, attr in (("base", ""),
+                                                ("avx2", ' __attribute__((target("avx2")))')))
     return f"""{banner}#if defined(__GNUC__) || defined(__clang__)
 #include <math.h>
 #include <string.h>
@@ -225,14 +242,14 @@ typedef {mask} mg_m __attribute__((vector_size(32)));
 #include "{stem}_lanes.inc"
 #undef MG_LANES_ATTR
 #undef MG_LANES_NAME
-{undef_io}
+{undef_io}{fio_base}
 #if defined(__x86_64__) || defined(__i386__)
 {avx2_io}#define MG_LANES_ATTR __attribute__((target("avx2")))
 #define MG_LANES_NAME(s) s##_avx2
 #include "{stem}_lanes.inc"
 #undef MG_LANES_ATTR
 #undef MG_LANES_NAME
-{undef_io}#endif
+{undef_io}{fio_avx2}#endif
 #else
 typedef int mg_lanes_unavailable; /* ISO C forbids an empty translation unit */
 #endif

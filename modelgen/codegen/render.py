@@ -336,7 +336,7 @@ def _render_observer(model: VehicleModel, t: Target, out: VehicleFiles,
     pair = f"{t.symbol}_setup, {t.symbol}_fast"
     f64, f32 = (pair, "0, 0") if real == "double" else ("0, 0", pair)
     lanes = _render_lanes(t, fast, out, found, model)
-    lanes64, lanes32 = (lanes, "0, 0") if real == "double" else ("0, 0", lanes)
+    lanes64, lanes32 = (lanes, "0, 0, 0, 0") if real == "double" else ("0, 0", lanes)
     out.entries.append(
         f'    {{"{t.registry_name}", {f64}, {f32}, {t.symbol}_setup_work, '
         f"{t.symbol}_fast_work, {layout.nx}, {layout.ny}, {n_p}, "
@@ -348,20 +348,26 @@ def _render_lanes(t: Target, fast: object, out: VehicleFiles, found: dict[str, s
                   model: VehicleModel) -> str:
     """The SIMD lanes variant of a run-time-parameter target (``.inc`` and ``.c``) and its
     registry pointers ("0, 0" for a baked target or an operation without a lanes form)."""
+    none = "0, 0" if t.precision == "f64" else "0, 0, 0, 0"
     if t.baked:
-        return "0, 0"
+        return none
     try:
         body, _ = emit_lanes_body(fast, t.symbol, t.precision)
     except LaneSupportError:
-        return "0, 0"
+        return none
     banner = _banner(t, "c", out.digest, model, found).replace(
         f"{t.stem}.c:", f"{t.stem}_lanes.c: SIMD lanes (one drive per lane) of the")
     out.files[f"{t.stem}_lanes.inc"] = banner.replace("_lanes.c:", "_lanes.inc:") + body
     out.files[f"{t.stem}_lanes.c"] = lanes_wrapper(t.stem, t.precision, banner)
     real = "float" if t.precision == "f32" else "double"
     name = f"{t.symbol}_fast_lanes"
-    out.prototypes.append(f"MG_LANES_DECLARE({real}, {name})")
-    return f"MG_LANES_BASE({name}), MG_LANES_AVX2({name})"
+    out.prototypes.append(f"MG_LANES_DECLARE(double, {real}, {name})")
+    pointers = f"MG_LANES_BASE({name}), MG_LANES_AVX2({name})"
+    if real == "double":
+        return pointers
+    # the float variant's all-float build too (emit_lanes: the road-only run's)
+    out.prototypes.append(f"MG_LANES_DECLARE(float, float, {name}_fio)")
+    return f"{pointers}, MG_LANES_BASE({name}_fio), MG_LANES_AVX2({name}_fio)"
 
 
 def _render_truth(model: VehicleModel, nonlinear: bool, out: VehicleFiles,
