@@ -94,6 +94,8 @@ def test_road_only_lanes_equal_the_scalar_core(vehicle, precision):
 
 
 _BASELINE_CHECK = """
+import sys
+sys.path.append(sys.argv[1])  # after site-packages: the installed modelgen, this tests package
 import numpy as np
 from modelgen.estimation.observer import Observer
 from tests.test_lanes import drives
@@ -111,15 +113,16 @@ print("ok")
 """
 
 
-def test_the_baseline_lanes_build_equals_the_scalar_core_too():
+def test_the_baseline_lanes_build_equals_the_scalar_core_too(tmp_path):
     """MODELGEN_LANES_ISA=base runs the lanes' baseline build (SSE2 on x86-64) instead of the
     AVX2 one a test machine picks: its every lane, full and road-only (a float variant's
-    all-float build), equals the scalar core bit for bit as well."""
+    all-float build), equals the scalar core bit for bit as well. (A child process: the
+    choice is read once per process. Run outside the checkout, so that `modelgen` is the
+    installed package, as in this process, not the source tree without its compiled core.)"""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    env = {**os.environ, "MODELGEN_LANES_ISA": "base",
-           "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])}
-    done = subprocess.run([sys.executable, "-c", _BASELINE_CHECK], env=env, cwd=root,
-                          capture_output=True, text=True, timeout=600)
+    env = {**os.environ, "MODELGEN_LANES_ISA": "base"}
+    done = subprocess.run([sys.executable, "-c", _BASELINE_CHECK, root], env=env,
+                          cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-2000:]
 
 
