@@ -32,6 +32,52 @@ static int mg_have_avx2(void) {
     return avx2;
 }
 
+/* A group's X and OUT rows past the last-level cache are written with non-temporal
+ * (streaming) stores: beyond the cache an ordinary store first reads the line it writes (a
+ * read-for-ownership), so the full-output run moved each state and output twice; streamed, the
+ * lanes function writes its rows into cache-resident buffers and whole lines go straight to
+ * memory (full-car sta-implicit, double, 1e6 sample-lanes: 36 -> 20 ns per sample-lane, the
+ * in-cache speed, on a Zen 5 host). Inside the cache the rows are written in place: they stay
+ * there for whoever reads them next, and the copy costs up to a quarter (the quarter car's
+ * short step). The size is the L3 (else L2) that sysconf reports, 32 MiB when it reports none,
+ * read once. */
+#if defined(__unix__) || defined(__APPLE__)
+#include <unistd.h>
+#endif
+static Py_ssize_t mg_stream_bytes(void) {
+    static Py_ssize_t bytes = 0;  /* a race here only writes the same value twice */
+    if (bytes == 0) {
+        long llc = 0;
+#if defined(_SC_LEVEL3_CACHE_SIZE)
+        llc = sysconf(_SC_LEVEL3_CACHE_SIZE);
+#endif
+#if defined(_SC_LEVEL2_CACHE_SIZE)
+        if (llc <= 0) llc = sysconf(_SC_LEVEL2_CACHE_SIZE);
+#endif
+        bytes = llc > 0 ? (Py_ssize_t)llc : (Py_ssize_t)32 << 20;
+    }
+    return bytes;
+}
+
+/* dst[0:n] = src[0:n] in non-temporal stores, n a multiple of 4, both 32-byte aligned (one
+ * 16- or 32-byte vector at a time; exact copies, so every lane keeps its bits). */
+typedef void (*mg_stream_f)(double *restrict, const double *restrict, Py_ssize_t);
+#if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__)
+#include <immintrin.h>
+static void mg_stream_base(double *restrict dst, const double *restrict src, Py_ssize_t n) {
+    for (Py_ssize_t i = 0; i < n; i += 2) _mm_stream_pd(dst + i, _mm_load_pd(src + i));
+}
+__attribute__((target("avx2")))
+static void mg_stream_avx2(double *restrict dst, const double *restrict src, Py_ssize_t n) {
+    for (Py_ssize_t i = 0; i < n; i += 4) _mm256_stream_pd(dst + i, _mm256_load_pd(src + i));
+}
+#define MG_STREAM_FENCE() _mm_sfence()
+#else
+#define mg_stream_base NULL
+#define mg_stream_avx2 NULL
+#define MG_STREAM_FENCE() ((void)0)
+#endif
+
 static const char *mg_lanes_isa(const mg_entry *e) {
     if (e->fast_f64 ? (e->lanes_f64_avx2 && mg_have_avx2()) : (e->lanes_f32_avx2 && mg_have_avx2()))
         return "avx2";
@@ -79,13 +125,15 @@ static int mg_lanes_setup(const mg_entry *e, work_t *m, Py_ssize_t g, int L, con
  * the states and the full output row stay in two rows of `buf` (in cache), so the memory
  * traffic per sample is y in, ncols values out (a float variant runs its all-float build over
  * float rows there and converts y in and the selected outputs out).
+ * `streamed`: 1 streams X and OUT (mg_stream_bytes) whenever they are 32-byte aligned, 0
+ * never, -1 when a group writes more than the last-level cache holds.
  * Work memory: `m` (work_alloc) and `buf` of nc + 2 nx + ny + nout + ncols doubles per lane,
  * 64-byte aligned (c in the variant's precision, two state rows, a float y row, one output row,
  * a float row of the selected outputs).
  * Returns 0, or -1 when a setup call fails. */
 static int mg_lanes_run(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G, Py_ssize_t N,
                         const double *x0, const double *Y, const double *p, const double *dt,
-                        double *X, double *OUT, const int *cols, int ncols) {
+                        double *X, double *OUT, const int *cols, int ncols, int streamed) {
     const int nx = e->nx, ny = e->ny, nc = e->nc > 0 ? e->nc : 1, nout = e->nout;
     const int L = mg_lanes_of(e), avx2 = mg_have_avx2();
     const Py_ssize_t sx = (Py_ssize_t)nx * L, sy = (Py_ssize_t)ny * L;
@@ -102,6 +150,7 @@ static int mg_lanes_run(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G, P
     float *fa = (float *)xa, *fb = fa + sx, *fy = fb + sx, *fo = fy + sy, *fs = fo + so;
     mg_narrow_f narrow = avx2 ? mg_narrow_avx2 : mg_narrow_base;
     mg_widen_f widen = avx2 ? mg_widen_avx2 : mg_widen_base;
+    mg_stream_f stream = avx2 ? mg_stream_avx2 : mg_stream_base;
 #define MG_LANES_STEP(xp, yp, xn, op) \
     (f64 ? f64(xp, yp, (const double *)c, xn, op) : f32(xp, yp, (const float *)c, xn, op))
     for (Py_ssize_t g = 0; g < G; ++g) {
@@ -109,6 +158,18 @@ static int mg_lanes_run(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G, P
         double *Xg = cols ? X + g * sx : X + g * N * sx;
         double *Og = OUT + g * N * (cols ? ss : so);
         if (mg_lanes_setup(e, m, g, L, p, dt, c)) return -1;
+        if (!cols && stream && ((uintptr_t)Xg | (uintptr_t)Og) % 32 == 0 && (streamed > 0 ||
+            (streamed < 0 && N * (sx + so) * (Py_ssize_t)sizeof(double) > mg_stream_bytes()))) {
+            memcpy(xa, xg, (size_t)sx * sizeof(double));
+            for (Py_ssize_t k = 0; k < N; ++k) {
+                MG_LANES_STEP(xa, Yg + k * sy, xb, out);
+                stream(Xg + k * sx, xb, sx);
+                stream(Og + k * so, out, so);
+                double *t = xa; xa = xb; xb = t;
+            }
+            MG_STREAM_FENCE();  /* the streamed rows visible before the caller reads them */
+            continue;
+        }
         if (!cols) {
             for (Py_ssize_t k = 0; k < N; ++k)
                 MG_LANES_STEP(k ? Xg + (k - 1) * sx : xg, Yg + k * sy, Xg + k * sx, Og + k * so);

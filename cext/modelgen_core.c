@@ -283,7 +283,7 @@ release2:
 #include "mg_lanes_loop.h"
 
 PyDoc_STRVAR(run_lanes_doc,
-"run_lanes(name, x0, Y, p, dt, X, OUT, columns=None)\n--\n\n"
+"run_lanes(name, x0, Y, p, dt, X, OUT, columns=None, *, stream=None)\n--\n\n"
 "Run the observer `name` over G groups of L drives of N samples each with its SIMD lanes\n"
 "variant (L = info(name)['lanes']), every array in the lanes layout (element j of lane l at\n"
 "[..., j, l]): x0 (G, nx, L), Y (G, N, ny, L), p (G L, np), dt (G L, 1) s; fills\n"
@@ -292,7 +292,10 @@ PyDoc_STRVAR(run_lanes_doc,
 "only (less memory traffic). Lane l of group g equals run() of that drive bit for bit. Arrays float64, C-contiguous, finite; X and OUT writable and sharing no memory\n"
 "with each other or the inputs. ValueError when the observer has no lanes variant.\n"
 "Y, X and OUT starting on a 64-byte boundary run fastest (each row of L lanes is then\n"
-"whole cache lines: modelgen.runtime.aligned.aligned_empty).");
+"whole cache lines: modelgen.runtime.aligned.aligned_empty). `stream`: whether the full\n"
+"X and OUT are written with non-temporal stores, past the caches (True: whenever X and OUT\n"
+"are 32-byte aligned, False: never, None: when a group writes more than the last-level\n"
+"cache holds, where it is faster); the values are the same either way.");
 
 /* A C-contiguous float64 buffer of exactly the given shape (ndim <= 4). */
 static int get_shaped(PyObject *obj, const char *arg, int ndim, const Py_ssize_t *shape,
@@ -353,12 +356,16 @@ static int *lanes_columns(PyObject *ocols, const mg_entry *e, int *n) {
     return cols;
 }
 
-static PyObject *core_run_lanes(PyObject *self, PyObject *args) {
-    PyObject *oname, *ox0, *oY, *op, *odt, *oX, *oOUT, *ocols = Py_None;
+static PyObject *core_run_lanes(PyObject *self, PyObject *args, PyObject *kwargs) {
+    static char *keywords[] = {"name", "x0", "Y", "p", "dt", "X", "OUT", "columns", "stream",
+                               NULL};
+    PyObject *oname, *ox0, *oY, *op, *odt, *oX, *oOUT, *ocols = Py_None, *ostream = Py_None;
     (void)self;
-    if (!PyArg_ParseTuple(args, "OOOOOOO|O:run_lanes", &oname, &ox0, &oY, &op, &odt, &oX, &oOUT,
-                          &ocols))
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "OOOOOOO|O$O:run_lanes", keywords, &oname,
+                                     &ox0, &oY, &op, &odt, &oX, &oOUT, &ocols, &ostream))
         return NULL;
+    int streamed = -1;
+    if (ostream != Py_None && (streamed = PyObject_IsTrue(ostream)) < 0) return NULL;
     const char *name = str_arg(oname, "name");
     const mg_entry *e = name ? find_entry(name) : NULL;
     if (!e) return NULL;
@@ -417,7 +424,7 @@ static PyObject *core_run_lanes(PyObject *self, PyObject *args) {
         if (buf) {
             Py_BEGIN_ALLOW_THREADS
             status = mg_lanes_run(e, &m, buf, G, N, bx0.buf, bY.buf, bp.buf, bdt.buf, bX.buf,
-                                  bOUT.buf, cols, ncols);
+                                  bOUT.buf, cols, ncols, streamed);
             Py_END_ALLOW_THREADS
         }
         free(raw);
@@ -650,7 +657,8 @@ static PyMethodDef methods[] = {
     {"truth_names", core_truth_names, METH_NOARGS, "truth_names() -> list of str"},
     {"model", core_model, METH_VARARGS, model_doc},
     {"run", core_run, METH_VARARGS, run_doc},
-    {"run_lanes", core_run_lanes, METH_VARARGS, run_lanes_doc},
+    {"run_lanes", (PyCFunction)(void (*)(void))core_run_lanes, METH_VARARGS | METH_KEYWORDS,
+     run_lanes_doc},
     {"info", core_info, METH_O, info_doc},
     {"names", core_names, METH_NOARGS, names_doc},
     {NULL, NULL, 0, NULL},

@@ -21,6 +21,7 @@ from modelgen.codegen.emit_lanes import LANES
 from modelgen.errors import DivergenceError
 from modelgen.estimation.observer import Observer
 from modelgen.observers.methods import METHODS, SCHEMES
+from modelgen.runtime.aligned import aligned_empty
 from modelgen.world.scenarios import SCENARIOS
 
 VEHICLES = ("full_car", "half_tractor", "quarter_car", "full_car_7dof")
@@ -124,6 +125,46 @@ def test_the_baseline_lanes_build_equals_the_scalar_core_too(tmp_path):
     done = subprocess.run([sys.executable, "-c", _BASELINE_CHECK, root], env=env,
                           cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-2000:]
+
+
+@pytest.mark.parametrize("vehicle", VEHICLES)
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_streamed_rows_equal_the_rows_written_in_place(vehicle, precision):
+    """run_lanes' non-temporal path (the lanes writing cache-resident rows, copied past the
+    caches; chosen by size, forced here) against the rows written in place, for every
+    observer and scheme on the real drives: the same bits in X and OUT, and an X that is not
+    32-byte aligned falls back to the in-place writes."""
+    ms = drives(vehicle)
+    for method in METHODS:
+        for scheme in SCHEMES:
+            obs = Observer(vehicle, method, scheme, precision=precision)
+            core, name = obs.core, obs.core_name
+            info = core.info(name)
+            nx, ny, nout, L = info["nx"], info["ny"], info["nout"], info["lanes"]
+            picked = [ms[k % len(ms)] for k in range(L)]
+            n = min(len(m.time) for m in picked) // 2
+            Y = aligned_empty((1, n, ny, L))
+            x0, p = np.empty((1, nx, L)), np.empty((L, info["np"]))
+            for lane, m in enumerate(picked):
+                y = obs.measured(m)
+                Y[0, :, :, lane] = y[:n]
+                x0[0, :, lane] = obs.initial_state(y[0])
+                design = obs._design_for(m, y)
+                p[lane] = obs.parameter_vector(design["gains"], design["speed_mps"])
+            dt = np.full((L, 1), float(np.median(np.diff(picked[0].time))))
+            rows = {}
+            for stream in (False, True, None):
+                X, OUT = aligned_empty((1, n, nx, L)), aligned_empty((1, n, nout, L))
+                core.run_lanes(name, x0, Y, p, dt, X, OUT, stream=stream)
+                rows[stream] = X, OUT
+            X_off = aligned_empty((X.size + 1,))[1:].reshape(X.shape)  # 8 bytes past a line
+            OUT = aligned_empty((1, n, nout, L))
+            core.run_lanes(name, x0, Y, p, dt, X_off, OUT, stream=True)
+            rows["unaligned"] = X_off, OUT
+            assert np.isfinite(rows[False][1]).any()
+            for key in (True, None, "unaligned"):
+                for got, want in zip(rows[key], rows[False], strict=True):
+                    np.testing.assert_array_equal(got, want, err_msg=f"{name} stream={key}")
 
 
 def test_run_lanes_with_columns_keeps_the_last_state_and_the_columns():

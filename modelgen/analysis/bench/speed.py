@@ -9,6 +9,11 @@ running the same generated step function over the same samples are timed, each t
 ``extension_lanes``  ``modelgen._core.run_lanes`` over L drives of N / L samples (shifted copies
                      of the samples), ns per sample-lane, every state and output written: the
                      SIMD lanes variant a fleet batch runs (``Observer.run_many``).
+``extension_lanes_in_place``
+                     the same with the rows written in place (``run_lanes(..., stream=False)``):
+                     each line is read for ownership before it is written, which the streamed
+                     (non-temporal) writes ``extension_lanes`` makes past the last-level
+                     cache avoid.
 ``extension_lanes_road``
                      the same lanes writing only the road per sample and the state once at the
                      end (``Observer.run_roads``), ns per sample-lane: under the memory cap.
@@ -366,7 +371,8 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
     X, OUT = np.empty((n, info["nx"])), np.empty((n, info["nout"]))
     ns: dict[str, float | None] = {"extension_run": np.inf, "c_loop": None,
                                    "c_loop_legacy": None, "c_loop_baseline": None,
-                                   "extension_lanes": None, "extension_lanes_road": None,
+                                   "extension_lanes": None, "extension_lanes_in_place": None,
+                                   "extension_lanes_road": None,
                                    "extension_run_cached": None,
                                    "extension_lanes_cached": None}
     f = step_function(vehicle, method, scheme)
@@ -408,8 +414,8 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
         raise RuntimeError(f"{ob.core_name}: the C loop and the extension disagree")
     lanes = info.get("lanes", 0)
     if lanes:
-        ns["extension_lanes"], ns["extension_lanes_road"] = _time_lanes(ob, info, Yn, p, dt,
-                                                                        repeat)
+        (ns["extension_lanes"], ns["extension_lanes_in_place"],
+         ns["extension_lanes_road"]) = _time_lanes(ob, info, Yn, p, dt, repeat)
         ns["extension_run_cached"], ns["extension_lanes_cached"] = _time_cached(
             ob, info, Yn, p, dt, repeat)
 
@@ -488,11 +494,11 @@ def _lanes_block(ob: Any, info: dict[str, Any], drives: list[np.ndarray], p: np.
 
 
 def _time_lanes(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt: float,
-                repeat: int) -> tuple[float, float]:
+                repeat: int) -> tuple[float, float, float]:
     """Best of ``repeat`` run_lanes over L drives of len(Y) // L samples (shifted copies of Y),
-    ns per sample-lane, writing every state and output, then writing the road only (the u
-    outputs and the last state); lane 0 (the first rows of Y) must equal the scalar run's
-    bits in both."""
+    ns per sample-lane, writing every state and output (as run_many does, then in place),
+    then writing the road only (the u outputs and the last state); lane 0 (the first rows of
+    Y) must equal the scalar run's bits in all three."""
     lanes = info["lanes"]
     n = len(Y) // lanes
     shift = max(1, n // lanes)
@@ -504,20 +510,27 @@ def _time_lanes(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt:
     road = list(range(n_u, 2 * n_u))  # the outputs are zeta, then u
     X_last, U = aligned_empty((1, info["nx"], lanes)), aligned_empty((1, n, n_u, lanes))
     U.fill(0.0)
-    best = best_road = np.inf
-    for _ in range(repeat):  # alternating, so that both see the same machine state
+    best = best_in_place = best_road = np.inf
+    Xi, OUTi = aligned_empty(Xl.shape), aligned_empty(OUTl.shape)
+    Xi.fill(0.0)
+    OUTi.fill(0.0)
+    for _ in range(repeat):  # alternating, so that all see the same machine state
         best = min(best, _best(lambda: ob.core.run_lanes(ob.core_name, x0, Yl, P, DT, Xl, OUTl),
                                1))
+        best_in_place = min(best_in_place, _best(lambda: ob.core.run_lanes(
+            ob.core_name, x0, Yl, P, DT, Xi, OUTi, stream=False), 1))
         best_road = min(best_road, _best(lambda: ob.core.run_lanes(
             ob.core_name, x0, Yl, P, DT, X_last, U, road), 1))
     Xs, OUTs = np.empty((n, info["nx"])), np.empty((n, info["nout"]))
     ob.core.run(ob.core_name, x0[0, :, 0].copy(), np.ascontiguousarray(drives[0]), p, dt, Xs,
                 OUTs)
     if not (np.array_equal(Xs, Xl[0, :, :, 0]) and np.array_equal(OUTs, OUTl[0, :, :, 0])
+            and np.array_equal(Xi, Xl) and np.array_equal(OUTi, OUTl)
             and np.array_equal(OUTs[:, road], U[0, :, :, 0])
             and np.array_equal(Xs[-1], X_last[0, :, 0])):
         raise RuntimeError(f"{ob.core_name}: the lanes and the scalar core disagree")
-    return best / (lanes * n) * 1e9, best_road / (lanes * n) * 1e9
+    per = lanes * n / 1e9
+    return best / per, best_in_place / per, best_road / per
 
 
 def _time_cached(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt: float,
@@ -771,12 +784,13 @@ def table(results: dict[str, Any]) -> str:
     """The results as an aligned text table, with the goals below."""
     with_base = any(r["ns_per_sample"].get("c_loop_baseline")
                     for r in results["observers"].values())
-    cols = ("extension_run", "extension_lanes", "extension_lanes_road", "extension_run_cached",
+    cols = ("extension_run", "extension_lanes", "extension_lanes_in_place",
+            "extension_lanes_road", "extension_run_cached",
             "extension_lanes_cached", "c_loop", "c_loop_legacy",
             *(("c_loop_baseline",) if with_base else ()), "casadi_vm", "numpy_oracle",
             "python_step")
-    head = (f"{'observer':20s}" + "".join(f"{c.replace('extension_', 'ext_'):>16s}"
-                                          for c in cols)
+    short = {c: c.replace("extension_", "ext_").replace("_in_place", "_inpl") for c in cols}
+    head = (f"{'observer':20s}" + "".join(f"{short[c]:>16s}" for c in cols)
             + f"{'ops':>7s}{'ext/C':>8s}{'legacy/C':>9s}{'ext/lanes':>10s}{'ext/road':>9s}"
             f"{'cached':>8s}{'leg/lanes':>10s}{'leg/cached':>11s}"
             f"{'floor':>7s}{'arith':>7s}{'memory':>7s}{'VM/ext':>8s}{'oracle/ext':>11s}")
@@ -813,7 +827,7 @@ def table(results: dict[str, Any]) -> str:
         lines.append(f"lanes: L = {first['L']} per call ({results.get('precision', 'f64')}), "
                      f"{first['isa']}; "
                      "ext_lanes in ns per sample-lane, every state and output written "
-                     "(_road: the road only) "
+                     "(streamed past the cache; _inpl: in place; _road: the road only) "
                      f"(_cached: {CACHED_SAMPLES} samples per drive, in cache); floor: the "
                      "lanes' divides and roots, arith: all their arithmetic, memory: their "
                      f"writes at {first.get('write_bandwidth_gb_s', 0.0):.1f} GB/s (ns per "
