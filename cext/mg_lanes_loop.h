@@ -16,21 +16,49 @@
 
 /* Needs work_t and Py_ssize_t: included by modelgen_core.c after work_alloc. */
 
-/* Whether the lanes run their AVX2 build: the CPU has AVX2, unless MODELGEN_LANES_ISA=base
- * asks for the baseline build (to compare the two, or to rule the AVX2 code out), read once. */
-static int mg_have_avx2(void) {
-    static int avx2 = -1;  /* a race here only writes the same value twice */
-    if (avx2 < 0) {
+/* The lanes build this CPU runs: 2 AVX-512 (F and DQ), 1 AVX2, 0 the baseline; the
+ * environment's MODELGEN_LANES_ISA=avx2 or =base caps it (to compare the builds, or to rule
+ * the wider code out), read once. */
+static int mg_lanes_level(void) {
+    static int level = -1;  /* a race here only writes the same value twice */
+    if (level < 0) {
         const char *isa = getenv("MODELGEN_LANES_ISA");
+        int cap = isa && strcmp(isa, "base") == 0 ? 0 : isa && strcmp(isa, "avx2") == 0 ? 1 : 2;
+        int have = 0;
 #if (defined(__GNUC__) || defined(__clang__)) && (defined(__x86_64__) || defined(__i386__))
-        avx2 = !(isa && strcmp(isa, "base") == 0) && __builtin_cpu_supports("avx2");
-#else
-        (void)isa;
-        avx2 = 0;
+        __builtin_cpu_init();
+        have = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") ? 2
+               : __builtin_cpu_supports("avx2") ? 1 : 0;
 #endif
+        level = have < cap ? have : cap;
     }
-    return avx2;
+    return level;
 }
+
+/* The build of one variant at the CPU's level, falling back to narrower builds. */
+#define MG_LANES_PICK(e, kind) \
+    (mg_lanes_level() >= 2 && (e)->kind##_avx512 ? (e)->kind##_avx512 \
+     : mg_lanes_level() >= 1 && (e)->kind##_avx2 ? (e)->kind##_avx2 : (e)->kind##_base)
+
+static const char *mg_lanes_isa(const mg_entry *e) {
+    const void *base = e->fast_f64 ? (const void *)e->lanes_f64_base
+                                   : (const void *)e->lanes_f32_base;
+    const void *avx2 = e->fast_f64 ? (const void *)e->lanes_f64_avx2
+                                   : (const void *)e->lanes_f32_avx2;
+    const void *avx512 = e->fast_f64 ? (const void *)e->lanes_f64_avx512
+                                     : (const void *)e->lanes_f32_avx512;
+    if (avx512 && mg_lanes_level() >= 2) return "avx512";
+    if (avx2 && mg_lanes_level() >= 1) return "avx2";
+    if (base)
+#if defined(__x86_64__)
+        return "sse2";
+#else
+        return "base";
+#endif
+    return NULL;
+}
+
+static int mg_lanes_of(const mg_entry *e) { return e->fast_f64 ? MG_LANES_F64 : MG_LANES_F32; }
 
 /* A group's X and OUT rows past the last-level cache are written with non-temporal
  * (streaming) stores: beyond the cache an ordinary store first reads the line it writes (a
@@ -78,20 +106,6 @@ static void mg_stream_avx2(double *restrict dst, const double *restrict src, Py_
 #define MG_STREAM_FENCE() ((void)0)
 #endif
 
-static const char *mg_lanes_isa(const mg_entry *e) {
-    if (e->fast_f64 ? (e->lanes_f64_avx2 && mg_have_avx2()) : (e->lanes_f32_avx2 && mg_have_avx2()))
-        return "avx2";
-    if (e->fast_f64 ? e->lanes_f64_base != 0 : e->lanes_f32_base != 0)
-#if defined(__x86_64__)
-        return "sse2";
-#else
-        return "base";
-#endif
-    return NULL;
-}
-
-static int mg_lanes_of(const mg_entry *e) { return e->fast_f64 ? MG_LANES_F64 : MG_LANES_F32; }
-
 /* c = setup(p, dt) of each of the L drives of group g, into the lane-interleaved c of the
  * variant's precision (the float variant through the scalar float run's own buffers, p and dt
  * rounded to float exactly as there). Returns 0, or -1 when a setup call fails. */
@@ -135,15 +149,12 @@ static int mg_lanes_run(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G, P
                         const double *x0, const double *Y, const double *p, const double *dt,
                         double *X, double *OUT, const int *cols, int ncols, int streamed) {
     const int nx = e->nx, ny = e->ny, nc = e->nc > 0 ? e->nc : 1, nout = e->nout;
-    const int L = mg_lanes_of(e), avx2 = mg_have_avx2();
+    const int L = mg_lanes_of(e), avx2 = mg_lanes_level() >= 1;
     const Py_ssize_t sx = (Py_ssize_t)nx * L, sy = (Py_ssize_t)ny * L;
     const Py_ssize_t so = (Py_ssize_t)nout * L, ss = (Py_ssize_t)ncols * L;
-    mg_lanes_f64 f64 = e->fast_f64 ? (avx2 && e->lanes_f64_avx2 ? e->lanes_f64_avx2
-                                                                : e->lanes_f64_base) : 0;
-    mg_lanes_f32 f32 = e->fast_f32 ? (avx2 && e->lanes_f32_avx2 ? e->lanes_f32_avx2
-                                                                : e->lanes_f32_base) : 0;
-    mg_lanes_f32f f32f = e->fast_f32 ? (avx2 && e->lanes_f32f_avx2 ? e->lanes_f32f_avx2
-                                                                   : e->lanes_f32f_base) : 0;
+    mg_lanes_f64 f64 = e->fast_f64 ? MG_LANES_PICK(e, lanes_f64) : 0;
+    mg_lanes_f32 f32 = e->fast_f32 ? MG_LANES_PICK(e, lanes_f32) : 0;
+    mg_lanes_f32f f32f = e->fast_f32 ? MG_LANES_PICK(e, lanes_f32f) : 0;
     void *c = buf;  /* sized as doubles in both precisions: the rows after it stay aligned */
     double *xa = (double *)buf + (Py_ssize_t)nc * L, *xb = xa + sx, *out = xb + sx;
     /* the all-float rows of a float variant's road-only run, in the same space */

@@ -20,8 +20,8 @@ typedef int (*mg_work)(mg_int *sz_arg, mg_int *sz_res, mg_int *sz_iw, mg_int *sz
  * (element j of lane l at [j * L + l]): x (nx L), y (ny L), c (nc L) -> x_next (nx L),
  * out (nout L); every lane equals fast() bit for bit (modelgen/codegen/emit_lanes.py). x, y,
  * x_next and out are double in both precisions (a float variant converts them inside), c is the
- * variant's precision. One build for the compiler's baseline instruction set and one for AVX2
- * (x86), picked at run time. */
+ * variant's precision. One build for the compiler's baseline instruction set, one for AVX2 and
+ * one for AVX-512 (x86, GCC or Clang), picked at run time. */
 typedef void (*mg_lanes_f64)(const double *, const double *, const double *, double *, double *);
 typedef void (*mg_lanes_f32)(const double *, const double *, const float *, double *, double *);
 /* ... and a float variant's all-float build (x, y, x_next, out float too) */
@@ -32,17 +32,21 @@ typedef void (*mg_lanes_f32f)(const float *, const float *, const float *, float
 #define MG_LANES_BASE(s) s##_base
 #if defined(__x86_64__) || defined(__i386__)
 #define MG_LANES_AVX2(s) s##_avx2
+#define MG_LANES_AVX512(s) s##_avx512
 #define MG_LANES_DECLARE(io, real, s) \
     void s##_base(const io *, const io *, const real *, io *, io *); \
-    void s##_avx2(const io *, const io *, const real *, io *, io *);
+    void s##_avx2(const io *, const io *, const real *, io *, io *); \
+    void s##_avx512(const io *, const io *, const real *, io *, io *);
 #else
 #define MG_LANES_AVX2(s) 0
+#define MG_LANES_AVX512(s) 0
 #define MG_LANES_DECLARE(io, real, s) \
     void s##_base(const io *, const io *, const real *, io *, io *);
 #endif
 #else
 #define MG_LANES_BASE(s) 0
 #define MG_LANES_AVX2(s) 0
+#define MG_LANES_AVX512(s) 0
 #define MG_LANES_DECLARE(io, real, s)
 #endif
 
@@ -53,9 +57,9 @@ typedef struct {
     mg_work setup_work, fast_work;   /* work-vector sizes of setup and fast */
     int nx, ny, np, nc, nout; /* state, measurement, parameter, setup-result, output lengths */
     const char *layout_hash; /* sha256 of the layout's names, checked by the Python side */
-    mg_lanes_f64 lanes_f64_base, lanes_f64_avx2; /* or 0: no lanes variant */
-    mg_lanes_f32 lanes_f32_base, lanes_f32_avx2;
-    mg_lanes_f32f lanes_f32f_base, lanes_f32f_avx2;
+    mg_lanes_f64 lanes_f64_base, lanes_f64_avx2, lanes_f64_avx512; /* or 0: no lanes variant */
+    mg_lanes_f32 lanes_f32_base, lanes_f32_avx2, lanes_f32_avx512;
+    mg_lanes_f32f lanes_f32f_base, lanes_f32f_avx2, lanes_f32f_avx512;
 } mg_entry;
 
 /* The model of a vehicle: out = [M, B, K (n_q x n_q each), C, D (n_q x n_u each), static tyre

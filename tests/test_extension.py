@@ -288,6 +288,30 @@ def test_non_finite_x0_or_p_is_a_value_error(good, arg, bad):
         call(good, **{arg: value})
 
 
+@pytest.mark.parametrize("bad", [np.nan, -np.nan, np.inf, -np.inf])
+def test_the_first_non_finite_measurement_is_named_wherever_it_is(bad):
+    """The measurement check scans eight values at a time and then value by value: the first
+    inf or NaN is named at its exact sample and column (against the index NumPy finds) in
+    every position of a step of eight and of the tail, with a second one after it, and the
+    largest finite values and subnormals pass."""
+    name = "full_car/sta/implicit/f64"
+    info = _core.info(name)
+    n, ny = 7, info["ny"]  # 56 values: seven steps of eight
+    x0, p = np.zeros(info["nx"]), np.ones(info["np"])
+    X, OUT = np.zeros((n, info["nx"])), np.zeros((n, info["nout"]))
+    edge = np.array([np.finfo(float).max, -np.finfo(float).max, 5e-324, -0.0])
+    Y = np.resize(edge, (n, ny)) * 1e-300  # finite, subnormal and tiny values
+    Y[0, :4] = edge
+    _core.run(name, x0, Y, p, 1e-3, X, OUT)
+    for flat in range(n * ny):
+        bad_y = Y.copy()
+        bad_y.flat[flat] = bad
+        bad_y.flat[min(flat + 9, n * ny - 1)] = np.nan  # a later one is not reported
+        first = int(np.flatnonzero(~np.isfinite(bad_y))[0])
+        with pytest.raises(ValueError, match=f"at sample {first // ny}, column {first % ny}$"):
+            _core.run(name, x0, bad_y, p, 1e-3, X, OUT)
+
+
 @pytest.mark.parametrize("dt", [0.0, -1e-3, np.nan, np.inf])
 def test_bad_dt_is_a_value_error(good, dt):
     with pytest.raises(ValueError, match="argument 'dt' must be a finite positive number"):

@@ -1,8 +1,9 @@
 """SIMD lanes (modelgen/codegen/emit_lanes.py, cext/mg_lanes_loop.h, Observer.run_many): every
 lane equals the scalar core bit for bit, for every built-in vehicle, observer, scheme and
 precision, on real scenario drives of different lengths (groups of L, a padded last group, a
-group of one); the scalar helpers' min/max selects equal the C library's fmin/fmax on every
-special case; bad arguments to run_lanes are refused."""
+group of one), in the widest build the machine runs and in the narrower ones (AVX2, baseline),
+written in place and streamed; the scalar helpers' min/max selects equal the C library's
+fmin/fmax on every special case; bad arguments to run_lanes are refused."""
 
 from __future__ import annotations
 
@@ -59,7 +60,7 @@ def test_every_lane_equals_the_scalar_core(vehicle, precision):
             obs = Observer(vehicle, method, scheme, precision=precision)
             info = obs.core.info(obs.core_name)
             assert info["lanes"] == LANES[precision]
-            assert info["lanes_isa"] in ("avx2", "sse2", "base")
+            assert info["lanes_isa"] in ("avx512", "avx2", "sse2", "base")
             many = obs.run_many(ms, check=False)
             for m, est in zip(ms, many, strict=True):
                 one = obs.run(m, check=False)
@@ -104,7 +105,8 @@ ms = drives("full_car")
 for method in ("sta", "smo1", "hosm"):
     for precision in ("f64", "f32"):
         obs = Observer("full_car", method, "implicit", precision=precision)
-        assert obs.core.info(obs.core_name)["lanes_isa"] in ("sse2", "base")
+        isa = obs.core.info(obs.core_name)["lanes_isa"]
+        assert isa in sys.argv[2].split(","), isa
         ones = [obs.run(m, check=False) for m in ms]
         for est, one in zip(obs.run_many(ms, check=False), ones, strict=True):
             assert np.array_equal(est.states, one.states) and np.array_equal(est.zeta, one.zeta)
@@ -114,15 +116,18 @@ print("ok")
 """
 
 
-def test_the_baseline_lanes_build_equals_the_scalar_core_too(tmp_path):
-    """MODELGEN_LANES_ISA=base runs the lanes' baseline build (SSE2 on x86-64) instead of the
-    AVX2 one a test machine picks: its every lane, full and road-only (a float variant's
+@pytest.mark.parametrize(("cap", "builds"), [("base", "sse2,base"),
+                                             ("avx2", "avx2,sse2,base")])
+def test_the_narrower_lanes_builds_equal_the_scalar_core_too(tmp_path, cap, builds):
+    """MODELGEN_LANES_ISA=base runs the lanes' baseline build (SSE2 on x86-64), =avx2 the AVX2
+    build (or the baseline on a CPU without AVX2), instead of the widest one a test machine
+    picks (AVX-512 where it has it): their every lane, full and road-only (a float variant's
     all-float build), equals the scalar core bit for bit as well. (A child process: the
     choice is read once per process. Run outside the checkout, so that `modelgen` is the
     installed package, as in this process, not the source tree without its compiled core.)"""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    env = {**os.environ, "MODELGEN_LANES_ISA": "base"}
-    done = subprocess.run([sys.executable, "-c", _BASELINE_CHECK, root], env=env,
+    env = {**os.environ, "MODELGEN_LANES_ISA": cap}
+    done = subprocess.run([sys.executable, "-c", _BASELINE_CHECK, root, builds], env=env,
                           cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-2000:]
 

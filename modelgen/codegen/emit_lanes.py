@@ -25,8 +25,13 @@ The setup values c are float in both (the float setup writes them once per drive
 Each generated ``<stem>_lanes.inc`` holds the function once, named ``MG_LANES_NAME(symbol)`` with
 ``MG_LANES_ATTR`` before it; ``<stem>_lanes.c`` includes it twice, as ``..._base`` (the build's
 instruction set: SSE2 on x86-64) and as ``..._avx2`` (``__attribute__((target("avx2")))``, x86
-only), and the extension picks one at run time by CPU feature. Compilers without vector
-extensions (MSVC) build neither and the registry holds null pointers.
+only). ``<stem>_lanes512.inc`` is the same step over one chain of 64-byte vectors (the same L
+and layout), which ``<stem>_lanes512.c`` builds as ``..._avx512`` (``target("avx512f,
+avx512dq")``, x86 only): less than half the instructions of the two chains of 32-byte
+vectors, and with 32 registers a sixth of their stack traffic (the full car's sta-implicit
+step: 617 instructions and 48 stack references against 1512 and 320). The
+extension picks one build at run time by CPU feature. Compilers without vector extensions
+(MSVC) build none and the registry holds null pointers.
 """
 
 from __future__ import annotations
@@ -36,7 +41,8 @@ from typing import Any
 from modelgen.codegen.emit_c import _op_names
 from modelgen.errors import SpecError
 
-__all__ = ["LANES", "LaneSupportError", "emit_lanes_body", "lanes_wrapper"]
+__all__ = ["LANES", "LaneSupportError", "emit_lanes_body", "lanes_wide_wrapper",
+           "lanes_wrapper"]
 
 #: Lanes per precision: two chains of 32-byte vectors. One 32-byte vector is one AVX2 register
 #: (a 64-byte vector type makes GCC 12 scalarize every comparison: it lowers a 64-byte compare
@@ -47,6 +53,10 @@ LANES = {"f64": 8, "f32": 16}
 #: Elements per 32-byte vector, and vectors (independent chains) per lanes group.
 VECTOR = {"f64": 4, "f32": 8}
 CHAINS = 2
+#: The AVX-512 build: one chain of 64-byte vectors over the same L lanes (on a Zen 5 core one
+#: chain of them is not latency-bound: 8.8 against 13-15 ns per sample-lane for the full car's
+#: sta-implicit step, double; two chains of them, L = 16, were no faster).
+WIDE_VECTOR = {"f64": 8, "f32": 16}
 
 
 class LaneSupportError(SpecError):
@@ -59,7 +69,8 @@ def _literal(value: float, real: str) -> str:
     return f"{text}f" if real == "float" else text
 
 
-def emit_lanes_body(f: Any, symbol: str, precision: str) -> tuple[str, dict[str, int]]:
+def emit_lanes_body(f: Any, symbol: str, precision: str, wide: bool = False
+                    ) -> tuple[str, dict[str, int]]:
     """The ``.inc`` text of ``MG_LANES_NAME(<symbol>_fast_lanes)`` for CasADi function ``f``.
 
     Parameters
@@ -69,6 +80,9 @@ def emit_lanes_body(f: Any, symbol: str, precision: str) -> tuple[str, dict[str,
     symbol : str
         The observer's C symbol (``mg_full_car_sta_implicit``).
     precision : {"f64", "f32"}
+    wide : bool
+        One chain of 64-byte vectors (the AVX-512 build) instead of two of 32-byte ones; the
+        lanes and their layout are the same.
 
     Returns
     -------
@@ -84,7 +98,8 @@ def emit_lanes_body(f: Any, symbol: str, precision: str) -> tuple[str, dict[str,
     """
     ops = _op_names()
     real = "float" if precision == "f32" else "double"
-    width = VECTOR[precision]
+    width = WIDE_VECTOR[precision] if wide else VECTOR[precision]
+    chains = LANES[precision] // width
     fn = {"sqrt": "sqrtf" if real == "float" else "sqrt",
           "pow": "powf" if real == "float" else "pow"}
     names = ("x", "y", "c")
@@ -96,7 +111,7 @@ def emit_lanes_body(f: Any, symbol: str, precision: str) -> tuple[str, dict[str,
                     + [f"{io} *restrict {r}" for r in results])
     lines = [f"MG_LANES_ATTR void MG_LANES_NAME({symbol}_fast_lanes)({sig})", "{"]
     slots = f.sz_w()
-    lines += [f"    mg_v w{k}_{h};" for k in range(slots) for h in range(CHAINS)]
+    lines += [f"    mg_v w{k}_{h};" for k in range(slots) for h in range(chains)]
     lines.append("    int l;")
     counts = {"operations": 0, "divides": 0, "sqrt": 0, "pow": 0, "inputs": 0, "outputs": 0}
 
@@ -117,7 +132,7 @@ def emit_lanes_body(f: Any, symbol: str, precision: str) -> tuple[str, dict[str,
             counts["divides"] += op in ("OP_DIV", "OP_INV")
             counts["sqrt"] += op == "OP_SQRT"
             counts["pow"] += op in ("OP_CONSTPOW", "OP_POW")
-        for h in range(CHAINS):  # the chains' statements interleaved: independent work
+        for h in range(chains):  # the chains' statements interleaved: independent work
             lines.append("    " + _statement(op, i, o, h, f, k, real, width, names, results,
                                              fn, zero, one, splat))
     lines.append("    (void)l;")
@@ -129,7 +144,7 @@ def _statement(op: str, i: list[int], o: list[int], h: int, f: Any, k: int, real
                width: int, names: tuple[str, ...], results: tuple[str, ...],
                fn: dict[str, str], zero: str, one: str, splat: Any) -> str:
     """The C statement of instruction ``k`` for chain ``h`` (lanes h width .. (h + 1) width)."""
-    lanes = width * CHAINS
+    lanes = LANES["f32" if real == "float" else "f64"]
     converted = real == "float"  # float arithmetic over double x, y, x_next, out
     if op == "OP_INPUT":
         at = f"{names[i[0]]} + {i[1] * lanes + h * width}"
@@ -251,6 +266,56 @@ typedef {mask} mg_m __attribute__((vector_size(32)));
 #undef MG_LANES_NAME
 {undef_io}{fio_avx2}#endif
 #else
+typedef int mg_lanes_unavailable; /* ISO C forbids an empty translation unit */
+#endif
+"""
+
+
+# A float variant's double I/O in the AVX-512 build: 16 doubles to and from one 16-float vector
+# as two halves of 8 (cvtpd2ps and cvtps2pd on 64-byte registers).
+_AVX512_IO = """#define MG_IO double
+#define MG_IN(w, p) ((w) = (mg_v)_mm512_insertf32x8( \\
+    _mm512_castps256_ps512(_mm512_cvtpd_ps(_mm512_loadu_pd(p))), \\
+    _mm512_cvtpd_ps(_mm512_loadu_pd((p) + 8)), 1))
+#define MG_OUT(p, w) ( \\
+    _mm512_storeu_pd((p), _mm512_cvtps_pd(_mm512_castps512_ps256((__m512)(w)))), \\
+    _mm512_storeu_pd((p) + 8, _mm512_cvtps_pd(_mm512_extractf32x8_ps((__m512)(w), 1))))
+"""
+_AVX512 = ' __attribute__((target("avx512f,avx512dq")))'
+
+
+def lanes_wide_wrapper(stem: str, precision: str, banner: str) -> str:
+    """The ``<stem>_lanes512.c`` that builds ``<stem>_lanes512.inc`` (:func:`emit_lanes_body`
+    with ``wide``) for AVX-512F and DQ (x86 with GCC or Clang only)."""
+    real = "float" if precision == "f32" else "double"
+    mask = "int" if precision == "f32" else "long long"
+    abs_mask = "0x7fffffff" if precision == "f32" else "0x7fffffffffffffffLL"
+    io = undef_io = fio = ""
+    if precision == "f32":
+        io = _AVX512_IO
+        undef_io = "#undef MG_IN\n#undef MG_OUT\n#undef MG_IO\n"
+        fio = _FLOAT_IO.format(suffix="avx512", stem=stem, attr=_AVX512,
+                               undef=undef_io).replace("_lanes.inc", "_lanes512.inc")
+    guard = ("(defined(__GNUC__) || defined(__clang__)) && "
+             "(defined(__x86_64__) || defined(__i386__))")
+    return f"""{banner}#if {guard}
+#include <immintrin.h>
+#include <math.h>
+#include <string.h>
+
+/* {LANES[precision]} lanes of {real}: one chain of one 64-byte vector (an AVX-512 register);
+ * the vector, its comparison mask, a select on the mask. */
+typedef {real} mg_v __attribute__((vector_size(64)));
+typedef {mask} mg_m __attribute__((vector_size(64)));
+#define MG_SEL(m, a, b) ((mg_v)(((m) & (mg_m)(a)) | (~(m) & (mg_m)(b))))
+#define MG_ABS_MASK (({mask}){abs_mask})
+
+{io}#define MG_LANES_ATTR{_AVX512}
+#define MG_LANES_NAME(s) s##_avx512
+#include "{stem}_lanes512.inc"
+#undef MG_LANES_ATTR
+#undef MG_LANES_NAME
+{undef_io}{fio}#else
 typedef int mg_lanes_unavailable; /* ISO C forbids an empty translation unit */
 #endif
 """

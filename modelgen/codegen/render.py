@@ -35,7 +35,12 @@ from dataclasses import dataclass, field
 
 from modelgen import __version__
 from modelgen.codegen.casadi_model import casadi_model
-from modelgen.codegen.emit_lanes import LaneSupportError, emit_lanes_body, lanes_wrapper
+from modelgen.codegen.emit_lanes import (
+    LaneSupportError,
+    emit_lanes_body,
+    lanes_wide_wrapper,
+    lanes_wrapper,
+)
 from modelgen.codegen.observers.step import function_name, step_function
 from modelgen.codegen.reciprocals import hoist_reciprocals
 from modelgen.codegen.sources import PACKAGE_DIR, PINNED, inputs_hash
@@ -336,7 +341,7 @@ def _render_observer(model: VehicleModel, t: Target, out: VehicleFiles,
     pair = f"{t.symbol}_setup, {t.symbol}_fast"
     f64, f32 = (pair, "0, 0") if real == "double" else ("0, 0", pair)
     lanes = _render_lanes(t, fast, out, found, model)
-    lanes64, lanes32 = (lanes, "0, 0, 0, 0") if real == "double" else ("0, 0", lanes)
+    lanes64, lanes32 = (lanes, "0, 0, 0, 0, 0, 0") if real == "double" else ("0, 0, 0", lanes)
     out.entries.append(
         f'    {{"{t.registry_name}", {f64}, {f32}, {t.symbol}_setup_work, '
         f"{t.symbol}_fast_work, {layout.nx}, {layout.ny}, {n_p}, "
@@ -347,27 +352,35 @@ def _render_observer(model: VehicleModel, t: Target, out: VehicleFiles,
 def _render_lanes(t: Target, fast: object, out: VehicleFiles, found: dict[str, str],
                   model: VehicleModel) -> str:
     """The SIMD lanes variant of a run-time-parameter target (``.inc`` and ``.c``) and its
-    registry pointers ("0, 0" for a baked target or an operation without a lanes form)."""
-    none = "0, 0" if t.precision == "f64" else "0, 0, 0, 0"
+    registry pointers (zeros for a baked target or an operation without a lanes form): the
+    baseline and AVX2 builds of ``<stem>_lanes.inc`` and the AVX-512 build of
+    ``<stem>_lanes512.inc``."""
+    none = "0, 0, 0" if t.precision == "f64" else "0, 0, 0, 0, 0, 0"
     if t.baked:
         return none
     try:
         body, _ = emit_lanes_body(fast, t.symbol, t.precision)
+        wide, _ = emit_lanes_body(fast, t.symbol, t.precision, wide=True)
     except LaneSupportError:
         return none
     banner = _banner(t, "c", out.digest, model, found).replace(
         f"{t.stem}.c:", f"{t.stem}_lanes.c: SIMD lanes (one drive per lane) of the")
     out.files[f"{t.stem}_lanes.inc"] = banner.replace("_lanes.c:", "_lanes.inc:") + body
     out.files[f"{t.stem}_lanes.c"] = lanes_wrapper(t.stem, t.precision, banner)
+    banner512 = banner.replace("_lanes.c:", "_lanes512.c:").replace(
+        "SIMD lanes (one drive per lane)", "SIMD lanes (one drive per lane), AVX-512 build,")
+    out.files[f"{t.stem}_lanes512.inc"] = banner512.replace("_lanes512.c:", "_lanes512.inc:") + wide
+    out.files[f"{t.stem}_lanes512.c"] = lanes_wide_wrapper(t.stem, t.precision, banner512)
     real = "float" if t.precision == "f32" else "double"
     name = f"{t.symbol}_fast_lanes"
     out.prototypes.append(f"MG_LANES_DECLARE(double, {real}, {name})")
-    pointers = f"MG_LANES_BASE({name}), MG_LANES_AVX2({name})"
+    pointers = f"MG_LANES_BASE({name}), MG_LANES_AVX2({name}), MG_LANES_AVX512({name})"
     if real == "double":
         return pointers
     # the float variant's all-float build too (emit_lanes: the road-only run's)
     out.prototypes.append(f"MG_LANES_DECLARE(float, float, {name}_fio)")
-    return f"{pointers}, MG_LANES_BASE({name}_fio), MG_LANES_AVX2({name}_fio)"
+    return (f"{pointers}, MG_LANES_BASE({name}_fio), MG_LANES_AVX2({name}_fio), "
+            f"MG_LANES_AVX512({name}_fio)")
 
 
 def _render_truth(model: VehicleModel, nonlinear: bool, out: VehicleFiles,

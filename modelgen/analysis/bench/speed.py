@@ -655,8 +655,8 @@ static double scalar_mul_adds(long n) {
     REAL s = x0 + x1 + x2 + x3 + x4 + x5 + x6 + x7 + x8 + x9 + x10 + x11 + x12 + x13;
     return s == 12345.0 ? -1.0 : t / (14.0 * n);
 }
-/* In registers of the instruction set (32 bytes with AVX2, 16 without: GCC keeps a generic
- * vector wider than the registers in memory), the time scaled to 32 bytes. */
+/* In registers of the instruction set (32 bytes with AVX2, 64 with AVX-512, 16 without: GCC
+ * keeps a generic vector wider than the registers in memory), the time scaled to 32 bytes. */
 typedef REAL vm __attribute__((vector_size(VBYTES)));
 ATTR static double vector_mul_adds(long n) {
     volatile REAL vb = (REAL)0.999999, vc = (REAL)1e-7; vm b = {0}, c = {0};
@@ -700,11 +700,13 @@ def divider_probe(precision: str, isa: str | None) -> dict[str, float] | None:
     from modelgen.codegen.compile import compiler
 
     single = precision == "f32"
+    target = {"avx2": "avx2", "avx512": "avx512f,avx512dq"}.get(isa or "")
+    vbytes = {"avx2": 32, "avx512": 64}.get(isa or "", 16)  # the lanes' registers
     defines = [f"-DREAL={'float' if single else 'double'}",
                f"-DSQRT={'sqrtf' if single else 'sqrt'}", f"-DPOW={'powf' if single else 'pow'}",
-               "-DATTR=__attribute__((target(\"avx2\")))" if isa == "avx2" else "-DATTR=",
-               f"-DVBYTES={32 if isa == 'avx2' else 16}"]
-    if isa == "avx2":  # GCC and Clang name AVX's vector square roots so
+               f"-DATTR=__attribute__((target(\"{target}\")))" if target else "-DATTR=",
+               f"-DVBYTES={vbytes}"]
+    if target:  # GCC and Clang name AVX's vector square roots so
         defines.append(f"-DVSQRT=__builtin_ia32_sqrtp{'s' if single else 'd'}256")
     with tempfile.TemporaryDirectory(prefix="modelgen-probe-") as tmp:
         src, lib = Path(tmp) / "probe.c", Path(tmp) / "libprobe.so"
@@ -756,11 +758,12 @@ def _arithmetic_floor_ns(ops: dict[str, int], lanes: int, precision: str = "f64"
 
 
 def simd_ceiling(precision: str, isa: str | None) -> float | None:
-    """How many times faster than scalar code a 32-byte vector can do multiply-adds on this
-    machine: elements per vector times scalar over vector ns per pair (:func:`divider_probe`).
-    It bounds the lanes' gain over the scalar core when both are bound by arithmetic: 4 (double)
-    and 8 (float) on a core with full-width AVX2 units, half that where a 32-byte operation
-    is split into two 16-byte ones (AMD Zen 1)."""
+    """How many times faster than scalar code the lanes' vectors can do multiply-adds on this
+    machine: elements per 32 bytes times scalar over vector ns per pair, the vector time
+    measured in the lanes' registers and scaled to 32 bytes (:func:`divider_probe`). It bounds
+    the lanes' gain over the scalar core when both are bound by arithmetic: 4 (double) and 8
+    (float) on a core with full-width AVX2 units, half that where a 32-byte operation is split
+    into two 16-byte ones (AMD Zen 1), up to twice that with full-width AVX-512 units."""
     probe = divider_probe(precision, isa)
     if probe is None or probe["vector_mul_add_ns"] <= 0:
         return None
@@ -833,7 +836,7 @@ def table(results: dict[str, Any]) -> str:
                      f"writes at {first.get('write_bandwidth_gb_s', 0.0):.1f} GB/s (ns per "
                      "sample-lane); leg/: today's pre-inlining file in a C loop over the lanes")
         if first.get("simd_ceiling"):
-            lines.append(f"SIMD ceiling on this machine: {first['simd_ceiling']:.1f}x (a 32-byte "
+            lines.append(f"SIMD ceiling on this machine: {first['simd_ceiling']:.1f}x (a lanes "
                          "vector's multiply-adds over scalar ones: the lanes' most over the "
                          "scalar core when both are bound by arithmetic)")
     g = results["goals"]
