@@ -67,17 +67,58 @@ static int mg_lanes_of(const mg_entry *e) { return e->fast_f64 ? MG_LANES_F64 : 
  * memory (full-car sta-implicit, double, 1e6 sample-lanes: 36 -> 20 ns per sample-lane, the
  * in-cache speed, on a Zen 5 host). Inside the cache the rows are written in place: they stay
  * there for whoever reads them next, and the copy costs up to a quarter (the quarter car's
- * short step). The size is the L3 (else L2) that sysconf reports, 32 MiB when it reports none,
- * read once. */
+ * short step). The size is the last-level cache one core reaches, read once: on Linux the
+ * highest-level unified cache of cpu0 in sysfs (one instance: what its sharing cores have),
+ * else the L3 (else L2) that sysconf reports, else 32 MiB. (glibc's sysconf can report the
+ * socket's total instead: 384 MiB on a 2-core Zen 5 guest whose L3 instance is 32 MiB, and the
+ * full-output float run then stayed in place at half the streamed speed.) */
 #if defined(__unix__) || defined(__APPLE__)
 #include <unistd.h>
 #endif
+#include <stdio.h>
+
+/* The size in bytes of sysfs' highest-level unified cache of cpu0, or 0. */
+static long mg_sysfs_llc(void) {
+    long best = 0;
+    int best_level = 0;
+#if defined(__linux__)
+    for (int index = 0; index < 8; ++index) {
+        char path[96], text[32] = {0}, type[32] = {0};
+        int level = 0;
+        long size = 0;
+        char unit = 0;
+        FILE *f;
+        snprintf(path, sizeof path, "/sys/devices/system/cpu/cpu0/cache/index%d/level", index);
+        if (!(f = fopen(path, "r"))) break;
+        if (fscanf(f, "%d", &level) != 1) level = 0;
+        fclose(f);
+        snprintf(path, sizeof path, "/sys/devices/system/cpu/cpu0/cache/index%d/type", index);
+        if ((f = fopen(path, "r"))) {
+            if (fscanf(f, "%31s", type) != 1) type[0] = 0;
+            fclose(f);
+        }
+        snprintf(path, sizeof path, "/sys/devices/system/cpu/cpu0/cache/index%d/size", index);
+        if ((f = fopen(path, "r"))) {
+            if (fscanf(f, "%31s", text) != 1) text[0] = 0;
+            fclose(f);
+        }
+        if (sscanf(text, "%ld%c", &size, &unit) < 1 || size <= 0) continue;
+        size *= unit == 'K' ? 1L << 10 : unit == 'M' ? 1L << 20 : unit == 'G' ? 1L << 30 : 1;
+        if (strcmp(type, "Unified") == 0 && level > best_level) {
+            best_level = level;
+            best = size;
+        }
+    }
+#endif
+    return best;
+}
+
 static Py_ssize_t mg_stream_bytes(void) {
     static Py_ssize_t bytes = 0;  /* a race here only writes the same value twice */
     if (bytes == 0) {
-        long llc = 0;
+        long llc = mg_sysfs_llc();
 #if defined(_SC_LEVEL3_CACHE_SIZE)
-        llc = sysconf(_SC_LEVEL3_CACHE_SIZE);
+        if (llc <= 0) llc = sysconf(_SC_LEVEL3_CACHE_SIZE);
 #endif
 #if defined(_SC_LEVEL2_CACHE_SIZE)
         if (llc <= 0) llc = sysconf(_SC_LEVEL2_CACHE_SIZE);
@@ -212,6 +253,63 @@ static int mg_lanes_run(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G, P
         memcpy(Xg, xa, (size_t)sx * sizeof(double));
     }
 #undef MG_LANES_STEP
+    return 0;
+}
+
+/* mg_lanes_run for a float variant over float arrays end to end (x0, Y, X and OUT float32,
+ * p and dt double): the all-float build reads and writes the caller's rows directly, with no
+ * conversion, and moves half the bytes of the double arrays. Every value is the one the
+ * double-array run writes (the float step's results, exactly representable either way), so a
+ * lane equals the scalar run of its drive with y rounded to float first: the scalar float run
+ * rounds it so too. Same layouts, work memory, `cols` and `streamed` as mg_lanes_run (the
+ * streamed copy moves the float rows as bits, two floats per double). */
+static int mg_lanes_run_float(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G,
+                              Py_ssize_t N, const float *x0, const float *Y, const double *p,
+                              const double *dt, float *X, float *OUT, const int *cols,
+                              int ncols, int streamed) {
+    const int nx = e->nx, ny = e->ny, nc = e->nc > 0 ? e->nc : 1, nout = e->nout;
+    const int L = mg_lanes_of(e);
+    const Py_ssize_t sx = (Py_ssize_t)nx * L, sy = (Py_ssize_t)ny * L;
+    const Py_ssize_t so = (Py_ssize_t)nout * L, ss = (Py_ssize_t)ncols * L;
+    mg_lanes_f32f step = MG_LANES_PICK(e, lanes_f32f);
+    mg_stream_f stream = mg_lanes_level() >= 1 ? mg_stream_avx2 : mg_stream_base;
+    void *c = buf;
+    float *fa = (float *)((double *)buf + (Py_ssize_t)nc * L), *fb = fa + sx, *fo = fb + sx;
+    for (Py_ssize_t g = 0; g < G; ++g) {
+        const float *xg = x0 + g * sx, *Yg = Y + g * N * sy;
+        float *Xg = cols ? X + g * sx : X + g * N * sx;
+        float *Og = OUT + g * N * (cols ? ss : so);
+        if (mg_lanes_setup(e, m, g, L, p, dt, c)) return -1;
+        if (!cols && stream && ((uintptr_t)Xg | (uintptr_t)Og) % 32 == 0 && (streamed > 0 ||
+            (streamed < 0 && N * (sx + so) * (Py_ssize_t)sizeof(float) > mg_stream_bytes()))) {
+            memcpy(fa, xg, (size_t)sx * sizeof(float));
+            for (Py_ssize_t k = 0; k < N; ++k) {
+                step(fa, Yg + k * sy, (const float *)c, fb, fo);
+                /* L = 16 floats: every row is a whole number of 32-byte vectors */
+                stream((double *)(void *)(Xg + k * sx), (const double *)(void *)fb, sx / 2);
+                stream((double *)(void *)(Og + k * so), (const double *)(void *)fo, so / 2);
+                float *t = fa; fa = fb; fb = t;
+            }
+            MG_STREAM_FENCE();
+            continue;
+        }
+        if (!cols) {
+            for (Py_ssize_t k = 0; k < N; ++k)
+                step(k ? Xg + (k - 1) * sx : xg, Yg + k * sy, (const float *)c, Xg + k * sx,
+                     Og + k * so);
+            continue;
+        }
+        memcpy(fa, xg, (size_t)sx * sizeof(float));
+        for (Py_ssize_t k = 0; k < N; ++k) {
+            step(fa, Yg + k * sy, (const float *)c, fb, fo);
+            float *row = Og + k * ss;
+            for (int j = 0; j < ncols; ++j)
+                memcpy(row + (Py_ssize_t)j * L, fo + (Py_ssize_t)cols[j] * L,
+                       (size_t)L * sizeof(float));
+            float *t = fa; fa = fb; fb = t;
+        }
+        memcpy(Xg, fa, (size_t)sx * sizeof(float));
+    }
     return 0;
 }
 

@@ -110,6 +110,30 @@ static Py_ssize_t first_non_finite(const double *v, Py_ssize_t n) {
     return -1;
 }
 
+/* first_non_finite over float values: sixteen per branch (their exponent bits), then one by
+ * one from the block holding the hit. */
+static Py_ssize_t first_non_finite_float(const float *v, Py_ssize_t n) {
+    Py_ssize_t i = 0;
+#if defined(__GNUC__) || defined(__clang__)
+    typedef unsigned int mg_v4u __attribute__((vector_size(16)));
+    typedef int mg_v4i __attribute__((vector_size(16)));
+    const mg_v4u mask = {0x7f800000u, 0x7f800000u, 0x7f800000u, 0x7f800000u};
+    for (; i + 16 <= n; i += 16) {
+        mg_v4u a, b, c, d;
+        memcpy(&a, v + i, sizeof a);
+        memcpy(&b, v + i + 4, sizeof b);
+        memcpy(&c, v + i + 8, sizeof c);
+        memcpy(&d, v + i + 12, sizeof d);
+        mg_v4i hit = ((a & mask) == mask) | ((b & mask) == mask) | ((c & mask) == mask) |
+                     ((d & mask) == mask);
+        if (hit[0] | hit[1] | hit[2] | hit[3]) break;
+    }
+#endif
+    for (; i < n; ++i)
+        if (!isfinite(v[i])) return i;
+    return -1;
+}
+
 static int check_finite(const double *v, Py_ssize_t n, const char *arg) {
     const Py_ssize_t i = first_non_finite(v, n);
     if (i < 0) return 0;
@@ -117,15 +141,21 @@ static int check_finite(const double *v, Py_ssize_t n, const char *arg) {
     return -1;
 }
 
-/* A non-finite value of a (rows x cols) row-major buffer: ValueError naming sample and
- * column (or index for rows == 1). */
-static int check_finite_rows(const double *v, Py_ssize_t rows, Py_ssize_t cols,
-                             const char *arg) {
-    const Py_ssize_t i = first_non_finite(v, rows * cols);
+/* A non-finite value of a (rows x cols) row-major buffer of doubles (`single` 0) or floats
+ * (1): ValueError naming sample and column (or index for rows == 1). */
+static int check_finite_values(const void *v, int single, Py_ssize_t rows, Py_ssize_t cols,
+                               const char *arg) {
+    const Py_ssize_t i = single ? first_non_finite_float(v, rows * cols)
+                                : first_non_finite(v, rows * cols);
     if (i < 0) return 0;
     PyErr_Format(PyExc_ValueError, "argument '%s' holds a non-finite value at sample %zd, "
                  "column %zd", arg, i / cols, i % cols);
     return -1;
+}
+
+static int check_finite_rows(const double *v, Py_ssize_t rows, Py_ssize_t cols,
+                             const char *arg) {
+    return check_finite_values(v, 0, rows, cols, arg);
 }
 
 /* An output buffer sharing memory with another argument: the loop would read what it has
@@ -314,27 +344,33 @@ PyDoc_STRVAR(run_lanes_doc,
 "[..., j, l]): x0 (G, nx, L), Y (G, N, ny, L), p (G L, np), dt (G L, 1) s; fills\n"
 "X (G, N, nx, L) and OUT (G, N, nout, L). With `columns` (a sequence of C output indices):\n"
 "X (G, nx, L) receives the state after the last sample and OUT (G, N, C, L) those outputs\n"
-"only (less memory traffic). Lane l of group g equals run() of that drive bit for bit. Arrays float64, C-contiguous, finite; X and OUT writable and sharing no memory\n"
-"with each other or the inputs. ValueError when the observer has no lanes variant.\n"
+"only (less memory traffic). Lane l of group g equals run() of that drive bit for bit.\n"
+"Arrays float64, C-contiguous, finite; X and OUT writable and sharing no memory with each\n"
+"other or the inputs. A float variant (precision f32) also takes x0, Y, X and OUT float32\n"
+"(p and dt stay float64): its all-float build then reads and writes them directly, half the\n"
+"bytes and no conversion, and lane l equals run() of the drive's y widened from float32\n"
+"(the same float values). ValueError when the observer has no lanes variant.\n"
 "Y, X and OUT starting on a 64-byte boundary run fastest (each row of L lanes is then\n"
 "whole cache lines: modelgen.runtime.aligned.aligned_empty). `stream`: whether the full\n"
 "X and OUT are written with non-temporal stores, past the caches (True: whenever X and OUT\n"
 "are 32-byte aligned, False: never, None: when a group writes more than the last-level\n"
 "cache holds, where it is faster); the values are the same either way.");
 
-/* A C-contiguous float64 buffer of exactly the given shape (ndim <= 4). */
+/* A C-contiguous buffer of exactly the given shape (ndim <= 4) holding float64 (`single`
+ * 0) or float32 (1) values. */
 static int get_shaped(PyObject *obj, const char *arg, int ndim, const Py_ssize_t *shape,
-                      int writable, Py_buffer *view) {
+                      int writable, int single, Py_buffer *view) {
     if (get_buffer(obj, arg, writable, view)) return -1;
-    int ok = view->format && strcmp(view->format, "d") == 0 && view->ndim == ndim;
+    int ok = view->format && strcmp(view->format, single ? "f" : "d") == 0 &&
+             view->ndim == ndim;
     for (int i = 0; ok && i < ndim; ++i) ok = view->shape[i] == shape[i];
     if (!ok) {
         char want[96];
         int at = 0;
         for (int i = 0; i < ndim && at < 80; ++i)
             at += snprintf(want + at, sizeof want - (size_t)at, i ? ", %zd" : "%zd", shape[i]);
-        PyErr_Format(PyExc_ValueError, "argument '%s' must be float64 of shape (%s)", arg,
-                     want);
+        PyErr_Format(PyExc_ValueError, "argument '%s' must be %s of shape (%s)", arg,
+                     single ? "float32 (as Y is)" : "float64", want);
         PyBuffer_Release(view);
         return -1;
     }
@@ -401,10 +437,17 @@ static PyObject *core_run_lanes(PyObject *self, PyObject *args, PyObject *kwargs
     Py_buffer probe, bx0, bY, bp, bdt, bX, bOUT;
     if (PyObject_GetBuffer(oY, &probe, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
         PyErr_Clear();
-        return PyErr_Format(PyExc_TypeError, "argument 'Y' must be a C-contiguous float64 array");
+        return PyErr_Format(PyExc_TypeError, "argument 'Y' must be a C-contiguous float64 "
+                            "(or, for a float variant, float32) array");
     }
     Py_ssize_t G = probe.ndim == 4 ? probe.shape[0] : -1, N = G > 0 ? probe.shape[1] : -1;
+    /* float32 Y: x0, X and OUT float32 too, run by the all-float build without conversion */
+    const int single = probe.format && strcmp(probe.format, "f") == 0;
     PyBuffer_Release(&probe);
+    if (single && !e->fast_f32)
+        return PyErr_Format(PyExc_ValueError, "observer '%s' computes in double: float32 "
+                            "arrays need its float variant (precision 'f32'), or pass "
+                            "float64", name);
     if (G < 1 || N < 1)
         return PyErr_Format(PyExc_ValueError, "argument 'Y' must be (G, N, %d, %zd): G >= 1 "
                             "groups of %zd drives, N >= 1 samples", e->ny, L, L);
@@ -414,13 +457,14 @@ static PyObject *core_run_lanes(PyObject *self, PyObject *args, PyObject *kwargs
     Py_ssize_t s_x0[] = {G, e->nx, L}, s_Y[] = {G, N, e->ny, L}, s_p[] = {D, e->np};
     Py_ssize_t s_dt[] = {D, 1}, s_X[] = {G, N, e->nx, L}, s_OUT[] = {G, N, e->nout, L};
     Py_ssize_t s_Xlast[] = {G, e->nx, L}, s_SEL[] = {G, N, ncols, L};
-    if (get_shaped(ox0, "x0", 3, s_x0, 0, &bx0)) { free(cols); return NULL; }
-    if (get_shaped(oY, "Y", 4, s_Y, 0, &bY)) goto r1;
-    if (get_shaped(op, "p", 2, s_p, 0, &bp)) goto r2;
-    if (get_shaped(odt, "dt", 2, s_dt, 0, &bdt)) goto r3;
-    if (cols ? get_shaped(oX, "X", 3, s_Xlast, 1, &bX) : get_shaped(oX, "X", 4, s_X, 1, &bX))
+    if (get_shaped(ox0, "x0", 3, s_x0, 0, single, &bx0)) { free(cols); return NULL; }
+    if (get_shaped(oY, "Y", 4, s_Y, 0, single, &bY)) goto r1;
+    if (get_shaped(op, "p", 2, s_p, 0, 0, &bp)) goto r2;
+    if (get_shaped(odt, "dt", 2, s_dt, 0, 0, &bdt)) goto r3;
+    if (cols ? get_shaped(oX, "X", 3, s_Xlast, 1, single, &bX)
+             : get_shaped(oX, "X", 4, s_X, 1, single, &bX))
         goto r4;
-    if (get_shaped(oOUT, "OUT", 4, cols ? s_SEL : s_OUT, 1, &bOUT)) goto r5;
+    if (get_shaped(oOUT, "OUT", 4, cols ? s_SEL : s_OUT, 1, single, &bOUT)) goto r5;
     const double *dts = bdt.buf;
     for (Py_ssize_t d = 0; d < D; ++d)
         if (!(dts[d] > 0.0) || !isfinite(dts[d])) {
@@ -428,9 +472,9 @@ static PyObject *core_run_lanes(PyObject *self, PyObject *args, PyObject *kwargs
                          "seconds", d);
             goto r6;
         }
-    if (check_finite_rows(bx0.buf, G, e->nx * L, "x0") ||
+    if (check_finite_values(bx0.buf, single, G, e->nx * L, "x0") ||
         check_finite_rows(bp.buf, D, e->np, "p") ||
-        check_finite_rows(bY.buf, G * N, e->ny * L, "Y")) goto r6;
+        check_finite_values(bY.buf, single, G * N, e->ny * L, "Y")) goto r6;
     if (check_disjoint(&bX, "X", &bx0, "x0") || check_disjoint(&bX, "X", &bY, "Y") ||
         check_disjoint(&bX, "X", &bp, "p") || check_disjoint(&bX, "X", &bdt, "dt") ||
         check_disjoint(&bOUT, "OUT", &bx0, "x0") || check_disjoint(&bOUT, "OUT", &bY, "Y") ||
@@ -448,8 +492,11 @@ static PyObject *core_run_lanes(PyObject *self, PyObject *args, PyObject *kwargs
         int status = -2;
         if (buf) {
             Py_BEGIN_ALLOW_THREADS
-            status = mg_lanes_run(e, &m, buf, G, N, bx0.buf, bY.buf, bp.buf, bdt.buf, bX.buf,
-                                  bOUT.buf, cols, ncols, streamed);
+            status = single ? mg_lanes_run_float(e, &m, buf, G, N, bx0.buf, bY.buf, bp.buf,
+                                                 bdt.buf, bX.buf, bOUT.buf, cols, ncols,
+                                                 streamed)
+                            : mg_lanes_run(e, &m, buf, G, N, bx0.buf, bY.buf, bp.buf, bdt.buf,
+                                           bX.buf, bOUT.buf, cols, ncols, streamed);
             Py_END_ALLOW_THREADS
         }
         free(raw);
@@ -476,16 +523,18 @@ r1:
 
 static PyObject *entry_info(const mg_entry *e) {
     const char *isa = mg_lanes_isa(e);
-    return Py_BuildValue("{s:s,s:i,s:i,s:i,s:i,s:i,s:s,s:s,s:i,s:z}", "name", e->name,
+    return Py_BuildValue("{s:s,s:i,s:i,s:i,s:i,s:i,s:s,s:s,s:i,s:z,s:n}", "name", e->name,
                          "nx", e->nx, "ny", e->ny, "np", e->np, "nc", e->nc, "nout", e->nout,
                          "layout_hash", e->layout_hash, "precision",
                          e->fast_f64 ? "double" : "float", "lanes", isa ? mg_lanes_of(e) : 0,
-                         "lanes_isa", isa);
+                         "lanes_isa", isa, "stream_bytes", mg_stream_bytes());
 }
 
 PyDoc_STRVAR(info_doc, "info(name) -> dict\n--\n\nDimensions and layout hash of one observer, and "
-"its SIMD lanes: 'lanes' (L drives per call, 0 without a lanes variant) and 'lanes_isa'\n"
-"('avx2', 'sse2' or 'base': the instruction set run_lanes uses on this CPU, or None).");
+"its SIMD lanes: 'lanes' (L drives per call, 0 without a lanes variant), 'lanes_isa'\n"
+"('avx512', 'avx2', 'sse2' or 'base': the instruction set run_lanes uses on this CPU, or\n"
+"None) and 'stream_bytes' (the last-level cache size past which run_lanes streams a group's\n"
+"X and OUT by default).");
 
 static PyObject *core_info(PyObject *self, PyObject *arg) {
     (void)self;

@@ -19,7 +19,7 @@ import pytest
 
 import modelgen
 from modelgen.codegen.emit_lanes import LANES
-from modelgen.errors import DivergenceError
+from modelgen.errors import DivergenceError, SpecError
 from modelgen.estimation.observer import Observer
 from modelgen.observers.methods import METHODS, SCHEMES
 from modelgen.runtime.aligned import aligned_empty
@@ -70,6 +70,19 @@ def test_every_lane_equals_the_scalar_core(vehicle, precision):
                 for name, values in one.diagnostics.items():
                     np.testing.assert_array_equal(est.diagnostics[name], values)
                 assert est.metadata["design"] == one.metadata["design"]
+            if precision == "f32":  # float32 arrays end to end: run()'s values rounded
+                for m, est in zip(ms, obs.run_many(ms, check=False, dtype=np.float32),
+                                  strict=True):
+                    one = obs.run(m, check=False)
+                    for name in ("states", "u", "zeta", "q_hat", "qd_hat"):
+                        got = getattr(est, name)
+                        assert got.dtype == np.float32, name
+                        np.testing.assert_array_equal(
+                            got, getattr(one, name).astype(np.float32),
+                            err_msg=f"{obs.core_name} float32 {name}")
+                    for name, values in one.diagnostics.items():
+                        np.testing.assert_array_equal(est.diagnostics[name],
+                                                      values.astype(np.float32))
 
 
 @pytest.mark.parametrize("vehicle", ["full_car", "half_tractor"])
@@ -82,9 +95,16 @@ def test_road_only_lanes_equal_the_scalar_core(vehicle, precision):
     for method in METHODS:
         for scheme in SCHEMES:
             obs = Observer(vehicle, method, scheme, precision=precision)
-            for m, road in zip(ms, obs.run_roads(ms, check=False), strict=True):
-                np.testing.assert_array_equal(road, obs.run(m, check=False).u,
-                                              err_msg=obs.core_name)
+            float_roads = (obs.run_roads(ms, check=False, dtype=np.float32)
+                           if precision == "f32" else [None] * len(ms))
+            for m, road, road32 in zip(ms, obs.run_roads(ms, check=False), float_roads,
+                                       strict=True):
+                u = obs.run(m, check=False).u
+                np.testing.assert_array_equal(road, u, err_msg=obs.core_name)
+                if road32 is not None:
+                    assert road32.dtype == np.float32
+                    np.testing.assert_array_equal(road32, u.astype(np.float32),
+                                                  err_msg=f"{obs.core_name} float32")
             try:
                 expected = [obs.run(m).u for m in ms]
             except DivergenceError as error:  # explicit smo1 on the tractor's drives
@@ -112,6 +132,11 @@ for method in ("sta", "smo1", "hosm"):
             assert np.array_equal(est.states, one.states) and np.array_equal(est.zeta, one.zeta)
         for road, one in zip(obs.run_roads(ms, check=False), ones, strict=True):
             assert np.array_equal(road, one.u)
+        if precision == "f32":  # the all-float build over float32 arrays
+            for est, one in zip(obs.run_many(ms, check=False, dtype=np.float32), ones,
+                                strict=True):
+                assert np.array_equal(est.states, one.states.astype(np.float32))
+                assert np.array_equal(est.u, one.u.astype(np.float32))
 print("ok")
 """
 
@@ -166,10 +191,57 @@ def test_streamed_rows_equal_the_rows_written_in_place(vehicle, precision):
             OUT = aligned_empty((1, n, nout, L))
             core.run_lanes(name, x0, Y, p, dt, X_off, OUT, stream=True)
             rows["unaligned"] = X_off, OUT
+            if precision == "f32":  # float32 arrays: the float values of the double rows
+                Yf = aligned_empty(Y.shape, np.float32)
+                Yf[...] = Y
+                want = {}
+                for stream in (False, True):
+                    X, OUT = aligned_empty((1, n, nx, L)), aligned_empty((1, n, nout, L))
+                    core.run_lanes(name, x0, Yf.astype(np.float64), p, dt, X, OUT,
+                                   stream=False)
+                    Xf = aligned_empty(X.shape, np.float32)
+                    OUTf = aligned_empty(OUT.shape, np.float32)
+                    core.run_lanes(name, x0.astype(np.float32), Yf, p, dt, Xf, OUTf,
+                                   stream=stream)
+                    want[f"float32 stream={stream}"] = (Xf, OUTf), (X, OUT)
+                for key, (got, expected) in want.items():
+                    for a, b in zip(got, expected, strict=True):
+                        np.testing.assert_array_equal(a.astype(np.float64), b,
+                                                      err_msg=f"{name} {key}")
             assert np.isfinite(rows[False][1]).any()
             for key in (True, None, "unaligned"):
                 for got, want in zip(rows[key], rows[False], strict=True):
                     np.testing.assert_array_equal(got, want, err_msg=f"{name} stream={key}")
+
+
+def _last_level_cache() -> int:
+    """The size of cpu0's highest-level unified cache from Linux's sysfs (one instance), else
+    sysconf's L3, else L2, else 32 MiB: what one core can keep in its caches."""
+    best, level = 0, 0
+    root = "/sys/devices/system/cpu/cpu0/cache"
+    for entry in sorted(os.listdir(root)) if os.path.isdir(root) else []:
+        def field(name, entry=entry):
+            with open(os.path.join(root, entry, name)) as f:
+                return f.read().strip()
+        try:
+            kind, lvl, size = field("type"), int(field("level")), field("size")
+        except (OSError, ValueError):
+            continue
+        scale = {"K": 1 << 10, "M": 1 << 20, "G": 1 << 30}.get(size[-1:], 1)
+        value = int(size.rstrip("KMG")) * scale
+        if kind == "Unified" and lvl > level and value > 0:
+            best, level = value, lvl
+    for name in ("SC_LEVEL3_CACHE_SIZE", "SC_LEVEL2_CACHE_SIZE"):
+        if best <= 0 and name in os.sysconf_names:
+            best = max(os.sysconf(name), 0)
+    return best or 32 << 20
+
+
+def test_the_streaming_threshold_is_the_cache_one_core_reaches():
+    """run_lanes streams by default past the last-level cache instance of the core (sysfs),
+    not past what sysconf may report for the whole socket."""
+    obs = Observer("quarter_car", "sta", "implicit")
+    assert obs.core.info(obs.core_name)["stream_bytes"] == _last_level_cache()
 
 
 def test_run_lanes_with_columns_keeps_the_last_state_and_the_columns():
@@ -275,6 +347,64 @@ def test_run_lanes_refuses_bad_arguments():
     baked = Observer("quarter_car", "sta", "implicit", baked=True)
     with pytest.raises(ValueError, match="no SIMD lanes"):
         core.run_lanes(baked.core_name, x0, Y, p, dt, X, OUT)
+    with pytest.raises(ValueError, match="computes in double: float32 arrays need its float"):
+        core.run_lanes(name, x0, Y.astype(np.float32), p, dt, X, OUT)
+
+
+def test_float32_arrays_are_refused_where_they_do_not_fit():
+    """Float32 arrays run a float variant only, all four of x0, Y, X and OUT float32 (p and dt
+    float64), finite; the first non-finite float is named; run_many's dtype is checked."""
+    obs = Observer("quarter_car", "sta", "implicit", precision="f32")
+    core, name = obs.core, obs.core_name
+    info = core.info(name)
+    nx, ny, npar, nout, L = info["nx"], info["ny"], info["np"], info["nout"], info["lanes"]
+    x0, Y = np.zeros((1, nx, L), np.float32), np.zeros((1, 40, ny, L), np.float32)
+    p, dt = np.ones((L, npar)), np.full((L, 1), 1e-3)
+    X, OUT = np.empty((1, 40, nx, L), np.float32), np.empty((1, 40, nout, L), np.float32)
+    core.run_lanes(name, x0, Y, p, dt, X, OUT)
+    with pytest.raises(ValueError, match=r"'x0' must be float32 \(as Y is\)"):
+        core.run_lanes(name, x0.astype(np.float64), Y, p, dt, X, OUT)
+    with pytest.raises(ValueError, match="'OUT' must be float32"):
+        core.run_lanes(name, x0, Y, p, dt, X, OUT.astype(np.float64))
+    with pytest.raises(ValueError, match="'p' must be float64"):
+        core.run_lanes(name, x0, Y, p.astype(np.float32), dt, X, OUT)
+    for sample, column in ((0, 0), (17, 3), (39, ny * L - 1)):
+        for value in (np.nan, np.inf, -np.inf):
+            bad = Y.copy()
+            bad.reshape(40, -1)[sample, column] = value
+            bad.reshape(40, -1)[39, -1] = np.nan  # a later one is not the one named
+            if (sample, column) == (39, ny * L - 1):
+                bad.reshape(40, -1)[39, -1] = value
+            with pytest.raises(ValueError, match=f"'Y'.*sample {sample}, column {column}$"):
+                core.run_lanes(name, x0, bad, p, dt, X, OUT)
+    huge = Y.copy()
+    huge[...] = np.finfo(np.float32).max  # extreme but finite
+    huge[0, 0, 0, 0] = -np.finfo(np.float32).tiny / 2  # a subnormal
+    core.run_lanes(name, x0, huge, p, dt, X, OUT)
+    ms = drives("quarter_car")[:2]
+    with pytest.raises(SpecError, match="precision='f32'"):
+        Observer("quarter_car", "sta", "implicit").run_many(ms, dtype=np.float32)
+    with pytest.raises(SpecError, match="numpy.float64 or numpy.float32, got int64"):
+        obs.run_many(ms, dtype=np.int64)
+    with pytest.raises(SpecError, match="got 'double-ish'"):
+        obs.run_roads(ms, dtype="double-ish")
+
+
+def test_float32_runs_on_the_scalar_core_are_rounded_too():
+    """The drives run_many leaves to the scalar core (a sparse group, a drive with gaps) come
+    back float32 as well, run()'s values rounded."""
+    ms = list(drives("quarter_car")[:3])
+    channels = {k: v.copy() for k, v in ms[1].channels.items()}
+    for v in channels.values():
+        v[300:310] = np.nan
+    ms[1] = dataclasses.replace(ms[1], channels=channels)
+    obs = Observer("quarter_car", "sta", "implicit", precision="f32")
+    for est, m in zip(obs.run_many(ms, dtype=np.float32), ms, strict=True):
+        one = obs.run(m)
+        assert est.states.base is None and est.u.dtype == np.float32
+        np.testing.assert_array_equal(est.u, one.u.astype(np.float32))
+        np.testing.assert_array_equal(est.diagnostics["residual"],
+                                      one.diagnostics["residual"].astype(np.float32))
 
 
 SELECT_PROBE = r"""

@@ -41,7 +41,7 @@ def advanced(a: Array, samples: float) -> Array:
 
     Arithmetic, for n = floor(samples), f = samples - n: ``a[i] + f * (a[j] - a[i])`` with
     i = min(k + n, N - 1), j = min(k + n + 1, N - 1), so a stream gives the same bits
-    (:func:`advance_stream`).
+    (:func:`advance_stream`); in double, a float32 ``a`` rounded back once at the end.
     """
     a = np.asarray(a)
     if samples <= 0.0 or a.shape[0] == 0:
@@ -50,7 +50,11 @@ def advanced(a: Array, samples: float) -> Array:
     f = samples - n
     k = np.arange(a.shape[0])
     i, j = np.minimum(k + n, a.shape[0] - 1), np.minimum(k + n + 1, a.shape[0] - 1)
-    return a[i] + f * (a[j] - a[i])
+    # float32 (a float run's arrays): in double, rounded once, so the result is the double
+    # run's rounded to float32 rather than float arithmetic's own rounding of each step
+    wide = a.astype(np.float64, copy=False)
+    out = wide[i] + f * (wide[j] - wide[i])
+    return out.astype(np.float32) if a.dtype == np.float32 else out
 
 
 def aligned(estimate: Any, samples: float, latency: float) -> Any:

@@ -79,6 +79,17 @@ def variant_name(precision: str, baked: bool) -> str:
     return f"{precision}-baked" if baked else precision
 
 
+def _rounded(est: Estimate) -> Estimate:
+    """``est`` with every array of values rounded to float32 (:meth:`Observer.run_many` with
+    ``dtype=numpy.float32``, for the drives the scalar core runs)."""
+    def f32(a: Array) -> NDArray[np.float32]:
+        return a.astype(np.float32)
+
+    return replace(est, states=f32(est.states), zeta=f32(est.zeta), u=f32(est.u),
+                   q_hat=f32(est.q_hat), qd_hat=f32(est.qd_hat),
+                   diagnostics={k: f32(v) for k, v in est.diagnostics.items()})
+
+
 class Observer:
     """A sliding-mode observer of one vehicle, run by the compiled core.
 
@@ -372,8 +383,8 @@ class Observer:
             X, OUT = np.vstack(states), np.vstack(outs)
         return self._estimate(measurement, X, OUT, check, design, sensors)
 
-    def run_many(self, measurements: Sequence[Measurement], check: bool = True
-                 ) -> list[Estimate]:
+    def run_many(self, measurements: Sequence[Measurement], check: bool = True,
+                 dtype: Any = np.float64) -> list[Estimate]:
         """Estimate several drives at once with the core's SIMD lanes (one drive per lane).
 
         Each drive is prepared as :meth:`run` prepares it (its measured coordinates, its own
@@ -392,6 +403,13 @@ class Observer:
             Drives of this observer's vehicle, any lengths.
         check : bool
             As for :meth:`run`, per drive.
+        dtype : numpy.float64 or numpy.float32
+            The estimates' arrays. float32 (an observer built with ``precision="f32"``
+            only) runs the lanes' all-float build over float32 arrays end to end: no
+            conversion and half the memory traffic, about 1.8x faster in the cache
+            (benchmarks/README.md). Its estimates equal :meth:`run`'s rounded to float32
+            (``.astype(np.float32)``), bit for bit: the states and raw outputs are the float
+            core's own values, and the latency is removed in double and rounded once.
 
         Returns
         -------
@@ -399,24 +417,42 @@ class Observer:
             In the order given. The arrays of the drives run in lanes are strided views into
             one block per group, in the lanes layout (no copy per drive).
         """
+        single = self._single(dtype)
         lanes = int(self.core.info(self.core_name).get("lanes") or 0)
+        keep = _rounded if single else (lambda est: est)
         if not lanes:
-            return [self.run(m, check=check) for m in measurements]
+            return [keep(self.run(m, check=check)) for m in measurements]
         out: list[Estimate | None] = [None] * len(measurements)
-        prepared = self._prepare_drives(measurements, out, check, lambda est: est)
+        prepared = self._prepare_drives(measurements, out, check, keep)
         for group, in_lanes in self._lane_groups(prepared, lanes):
             if in_lanes:
-                runs = self._run_lanes([prepared[i] for i in group], lanes)
+                runs = self._run_lanes([prepared[i] for i in group], lanes, single=single)
             else:
                 runs = [self.run_arrays(prepared[i][0], prepared[i][3], prepared[i][4])
                         for i in group]
             for i, (X, OUT) in zip(group, runs, strict=True):
                 _, sensors, design, _, _ = prepared[i]
-                out[i] = self._estimate(measurements[i], X, OUT, check, design, sensors)
+                est = self._estimate(measurements[i], X, OUT, check, design, sensors)
+                out[i] = est if in_lanes else keep(est)
         return out  # type: ignore[return-value]
 
-    def run_roads(self, measurements: Sequence[Measurement], check: bool = True
-                  ) -> list[Array]:
+    def _single(self, dtype: Any) -> bool:
+        """Whether ``dtype`` asks for float32 arrays (:meth:`run_many`); SpecError for a
+        dtype other than float64 and float32, or float32 of a double observer."""
+        try:
+            kind = np.dtype(dtype)
+        except TypeError as err:
+            raise SpecError(f"dtype must be numpy.float64 or numpy.float32, got {dtype!r}"
+                            ) from err
+        if kind not in (np.dtype(np.float64), np.dtype(np.float32)):
+            raise SpecError(f"dtype must be numpy.float64 or numpy.float32, got {kind}")
+        if kind == np.float32 and self.precision != "f32":
+            raise SpecError("dtype float32 needs an observer that computes in float: build it "
+                            "with precision='f32' (this one computes in double)")
+        return kind == np.float32
+
+    def run_roads(self, measurements: Sequence[Measurement], check: bool = True,
+                  dtype: Any = np.float64) -> list[Array]:
         """The road under each tyre of several drives, by the SIMD lanes, nothing else kept.
 
         :meth:`run_many` with the lanes writing only the road (and, when ``check``, the
@@ -434,17 +470,22 @@ class Observer:
         check : bool
             Check every sample's residual and the final state for divergence (as :meth:`run`
             checks the residual and every state).
+        dtype : numpy.float64 or numpy.float32
+            As for :meth:`run_many`: float32 roads equal ``run(m).u.astype(np.float32)``.
 
         Returns
         -------
         list of ndarray, (N_i, n_u) m
             In the order given, one road per drive, in input order per row.
         """
+        single = self._single(dtype)
         lanes = int(self.core.info(self.core_name).get("lanes") or 0)
+        real = np.float32 if single else np.float64
         if not lanes:
-            return [self.run(m, check=check).u for m in measurements]
+            return [self.run(m, check=check).u.astype(real, copy=False) for m in measurements]
         out: list[Array | None] = [None] * len(measurements)
-        prepared = self._prepare_drives(measurements, out, check, lambda est: est.u)
+        prepared = self._prepare_drives(measurements, out, check,
+                                        lambda est: est.u.astype(real, copy=False))
         starts = dict(zip([g for g, _ in self.layout.outputs], itertools.accumulate(
             [len(names) for _, names in self.layout.outputs], initial=0), strict=False))
         n_u, n_q = len(self.model.inputs), len(self.layout.coordinates)
@@ -454,9 +495,9 @@ class Observer:
         for group, in_lanes in self._lane_groups(prepared, lanes):
             if not in_lanes:
                 for i in group:
-                    out[i] = self.run(measurements[i], check=check).u
+                    out[i] = self.run(measurements[i], check=check).u.astype(real, copy=False)
                 continue
-            runs = self._run_lanes([prepared[i] for i in group], lanes, columns)
+            runs = self._run_lanes([prepared[i] for i in group], lanes, columns, single)
             for i, (x_last, SEL) in zip(group, runs, strict=True):
                 _, _, design, _, dt = prepared[i]
                 if check:
@@ -500,31 +541,36 @@ class Observer:
             yield group, len(group) > 1 and filled >= LANES_MIN_FILL
 
     def _run_lanes(self, drives: list[tuple[Any, ...]], lanes: int,
-                   columns: list[int] | None = None) -> list[tuple[Array, Array]]:
+                   columns: list[int] | None = None, single: bool = False
+                   ) -> list[tuple[Array, Array]]:
         """States and outputs of up to ``lanes`` drives (Y, sensors, design, p, dt), the
         first the longest, by the lanes variant: views (N_i, n_x) and (N_i, n_out) into one
         block in the lanes layout; with ``columns`` (output indices), the state after the
         drive's last sample (n_x,) and those outputs (N_i, len(columns)). Lanes past the
         drives repeat the last drive; a shorter drive's lane is padded with its last sample,
-        and its final state is then the one after the padding, not after its own end."""
+        and its final state is then the one after the padding, not after its own end.
+        ``single``: every array float32 (y and the start state rounded to float here, as the
+        float core rounds them)."""
+        real = np.float32 if single else np.float64
         n, ny = drives[0][0].shape
         padded = drives + [drives[-1]] * (lanes - len(drives))  # dropped afterwards
-        Y = aligned_empty((1, n, ny, lanes))
+        Y = aligned_empty((1, n, ny, lanes), real)
         for lane, d in enumerate(padded):
             rows = len(d[0])
             Y[0, :rows, :, lane] = d[0]
             Y[0, rows:, :, lane] = d[0][-1]  # finite padding after the drive's end
-        x0 = np.ascontiguousarray(np.stack([self.initial_state(d[0][0]) for d in padded]).T)
+        x0 = np.ascontiguousarray(np.stack([self.initial_state(d[0][0]) for d in padded]).T,
+                                  real)
         p = np.ascontiguousarray(np.stack([np.asarray(d[3], np.float64) for d in padded]))
         dt = np.array([[d[4]] for d in padded], dtype=np.float64)
         if columns is not None:
-            X = aligned_empty((1, self.layout.nx, lanes))
-            SEL = aligned_empty((1, n, len(columns), lanes))
+            X = aligned_empty((1, self.layout.nx, lanes), real)
+            SEL = aligned_empty((1, n, len(columns), lanes), real)
             self.core.run_lanes(self.core_name, x0[None], Y, p, dt, X, SEL, columns)
             return [(X[0, :, k], SEL[0, :len(d[0]), :, k]) for k, d in enumerate(drives)]
         n_out = sum(len(names) for _, names in self.layout.outputs)
-        X = aligned_empty((1, n, self.layout.nx, lanes))
-        OUT = aligned_empty((1, n, n_out, lanes))
+        X = aligned_empty((1, n, self.layout.nx, lanes), real)
+        OUT = aligned_empty((1, n, n_out, lanes), real)
         self.core.run_lanes(self.core_name, x0[None], Y, p, dt, X, OUT)
         return [(X[0, :len(d[0]), :, k], OUT[0, :len(d[0]), :, k])
                 for k, d in enumerate(drives)]

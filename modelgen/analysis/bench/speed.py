@@ -22,6 +22,11 @@ running the same generated step function over the same samples are timed, each t
                      that every state and output stays in the cache: the arithmetic alone (the
                      streaming figures above are capped by the memory's write bandwidth once
                      the lanes write 608 bytes per sample-lane).
+``extension_lanes_float``, ``extension_lanes_float_cached``
+                     (``--precision f32``) ``extension_lanes`` and ``..._cached`` over float32
+                     arrays end to end (``Observer.run_many(..., dtype="float32")``): the
+                     all-float build reads and writes them directly, no conversion, half the
+                     bytes.
 ``c_loop``           a plain C loop (``benchmarks/c_loop.c``) over the same generated file,
                      compiled now with the extension's flags (Python's CFLAGS and CCSHARED, then
                      cext/flags.txt) and timed inside C: the floor.
@@ -42,7 +47,8 @@ cars, simulated over 200 m, then mirrored end to end up to N samples so the sign
 continuous). Per observer also: the lanes' floors, ``floor_ns`` (their divides and square
 roots at the measured throughput of 32-byte vector divides and roots), ``arithmetic_floor_ns``
 (that plus every other operation at the measured vector multiply-add throughput) and
-``memory_floor_ns`` (the bytes written per sample-lane at the measured write bandwidth); the
+``memory_floor_ns`` (the bytes written per sample-lane at the measured write bandwidth;
+``memory_floor_float_ns`` the same for float32 arrays, ``--precision f32``); the
 machine's ``simd_ceiling`` (a vector's multiply-adds over scalar ones: what the lanes can gain
 over the scalar core at most when both are bound by arithmetic); and the lanes against today's
 pre-inlining file (``c_loop_legacy_vs_lanes``, ``..._cached``). Ratios are reported against
@@ -374,7 +380,9 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
                                    "extension_lanes": None, "extension_lanes_in_place": None,
                                    "extension_lanes_road": None,
                                    "extension_run_cached": None,
-                                   "extension_lanes_cached": None}
+                                   "extension_lanes_cached": None,
+                                   "extension_lanes_float": None,
+                                   "extension_lanes_float_cached": None}
     f = step_function(vehicle, method, scheme)
     single = precision == "f32"
     symbol = f.name() + ("_f32" if single else "")
@@ -414,10 +422,11 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
         raise RuntimeError(f"{ob.core_name}: the C loop and the extension disagree")
     lanes = info.get("lanes", 0)
     if lanes:
-        (ns["extension_lanes"], ns["extension_lanes_in_place"],
-         ns["extension_lanes_road"]) = _time_lanes(ob, info, Yn, p, dt, repeat)
-        ns["extension_run_cached"], ns["extension_lanes_cached"] = _time_cached(
-            ob, info, Yn, p, dt, repeat)
+        (ns["extension_lanes"], ns["extension_lanes_in_place"], ns["extension_lanes_road"],
+         ns["extension_lanes_float"]) = _time_lanes(ob, info, Yn, p, dt, repeat)
+        (ns["extension_run_cached"], ns["extension_lanes_cached"],
+         ns["extension_lanes_float_cached"]) = _time_cached(ob, info, Yn, p, dt, repeat)
+    floats = ns["extension_lanes_float"] is not None
 
     Yv = Y[:n_vm]
     ns["casadi_vm"] = _best(vm_runner(f, ob.initial_state(Yv[0]), Yv, p, dt), repeat) / n_vm * 1e9
@@ -452,6 +461,10 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
               "extension_vs_lanes_road": ext / ns["extension_lanes_road"] if lanes else None,
               "extension_vs_lanes_cached": (ns["extension_run_cached"]
                                             / ns["extension_lanes_cached"] if lanes else None),
+              "extension_vs_lanes_float": ext / ns["extension_lanes_float"] if floats else None,
+              "extension_vs_lanes_float_cached": (ns["extension_run_cached"]
+                                                  / ns["extension_lanes_float_cached"]
+                                                  if floats else None),
               # the issue's basis: lanes against today's (pre-inlining) file in a plain C loop
               "c_loop_legacy_vs_lanes": (ns["c_loop_legacy"] / ns["extension_lanes"]
                                          if lanes and ns["c_loop_legacy"] else None),
@@ -471,6 +484,8 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
                       "simd_ceiling": simd_ceiling(precision, info.get("lanes_isa"))
                       if lanes else None,
                       "memory_floor_ns": _memory_floor_ns(info) if lanes else None,
+                      "memory_floor_float_ns": (_memory_floor_ns(info, 4) if floats
+                                                else None),
                       "write_bandwidth_gb_s": write_bandwidth() / 1e9,
                       "divider": divider_probe(precision, info.get("lanes_isa"))}}
 
@@ -493,24 +508,42 @@ def _lanes_block(ob: Any, info: dict[str, Any], drives: list[np.ndarray], p: np.
     return x0, Yl, P, DT, Xl, OUTl
 
 
+def _float_block(block: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+    """A float variant's run_lanes arguments (:func:`_lanes_block`) as float32 arrays end to
+    end: x0, Y, X and OUT float32 (64-byte aligned), p and dt as they are."""
+    from modelgen.runtime.aligned import aligned_empty
+
+    x0, Yl, P, DT, Xl, OUTl = block
+    Yf, Xf, OUTf = (aligned_empty(a.shape, np.float32) for a in (Yl, Xl, OUTl))
+    Yf[...] = Yl
+    Xf.fill(0.0)  # touch every page before timing
+    OUTf.fill(0.0)
+    return x0.astype(np.float32), Yf, P, DT, Xf, OUTf
+
+
 def _time_lanes(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt: float,
-                repeat: int) -> tuple[float, float, float]:
+                repeat: int) -> tuple[float, float, float, float | None]:
     """Best of ``repeat`` run_lanes over L drives of len(Y) // L samples (shifted copies of Y),
     ns per sample-lane, writing every state and output (as run_many does, then in place),
-    then writing the road only (the u outputs and the last state); lane 0 (the first rows of
-    Y) must equal the scalar run's bits in all three."""
+    then writing the road only (the u outputs and the last state), then (a float variant)
+    every state and output again over float32 arrays (None for a double one); lane 0 (the
+    first rows of Y) must equal the scalar run's bits in all of them (the float32 run's
+    against the scalar run of the same y rounded to float)."""
     lanes = info["lanes"]
     n = len(Y) // lanes
     shift = max(1, n // lanes)
     drives = [np.roll(Y[:n], -k * shift, axis=0) for k in range(lanes)]
     x0, Yl, P, DT, Xl, OUTl = _lanes_block(ob, info, drives, p, dt)
+    single = info.get("precision") == "float"
+    if single:
+        x0f, Yf, _, _, Xf, OUTf = _float_block((x0, Yl, P, DT, Xl, OUTl))
     from modelgen.runtime.aligned import aligned_empty
 
     n_u = len(ob.layout.inputs)
     road = list(range(n_u, 2 * n_u))  # the outputs are zeta, then u
     X_last, U = aligned_empty((1, info["nx"], lanes)), aligned_empty((1, n, n_u, lanes))
     U.fill(0.0)
-    best = best_in_place = best_road = np.inf
+    best = best_in_place = best_road = best_float = np.inf
     Xi, OUTi = aligned_empty(Xl.shape), aligned_empty(OUTl.shape)
     Xi.fill(0.0)
     OUTi.fill(0.0)
@@ -521,6 +554,9 @@ def _time_lanes(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt:
             ob.core_name, x0, Yl, P, DT, Xi, OUTi, stream=False), 1))
         best_road = min(best_road, _best(lambda: ob.core.run_lanes(
             ob.core_name, x0, Yl, P, DT, X_last, U, road), 1))
+        if single:
+            best_float = min(best_float, _best(lambda: ob.core.run_lanes(
+                ob.core_name, x0f, Yf, P, DT, Xf, OUTf), 1))
     Xs, OUTs = np.empty((n, info["nx"])), np.empty((n, info["nout"]))
     ob.core.run(ob.core_name, x0[0, :, 0].copy(), np.ascontiguousarray(drives[0]), p, dt, Xs,
                 OUTs)
@@ -529,15 +565,22 @@ def _time_lanes(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt:
             and np.array_equal(OUTs[:, road], U[0, :, :, 0])
             and np.array_equal(Xs[-1], X_last[0, :, 0])):
         raise RuntimeError(f"{ob.core_name}: the lanes and the scalar core disagree")
+    if single:
+        ob.core.run(ob.core_name, x0f[0, :, 0].astype(np.float64),
+                    np.ascontiguousarray(Yf[0, :, :, 0], np.float64), p, dt, Xs, OUTs)
+        if not (np.array_equal(Xs, Xf[0, :, :, 0]) and np.array_equal(OUTs, OUTf[0, :, :, 0])):
+            raise RuntimeError(f"{ob.core_name}: the float32 lanes and the scalar core disagree")
     per = lanes * n / 1e9
-    return best / per, best_in_place / per, best_road / per
+    return (best / per, best_in_place / per, best_road / per,
+            best_float / per if single else None)
 
 
 def _time_cached(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt: float,
-                 repeat: int) -> tuple[float, float]:
+                 repeat: int) -> tuple[float, float, float | None]:
     """ns per sample of the scalar run and per sample-lane of the lanes over L drives of
     :data:`CACHED_SAMPLES` samples (consecutive pieces of Y), each call repeated until about
-    4e5 samples are done: states and outputs stay in the cache."""
+    4e5 samples are done: states and outputs stay in the cache; then (a float variant) the
+    lanes over float32 arrays (None for a double one)."""
     lanes, n = info["lanes"], CACHED_SAMPLES
     drives = [np.ascontiguousarray(Y[k * n:(k + 1) * n]) for k in range(lanes)]
     x0, Yl, P, DT, Xl, OUTl = _lanes_block(ob, info, drives, p, dt)
@@ -555,18 +598,28 @@ def _time_cached(ob: Any, info: dict[str, Any], Y: np.ndarray, p: np.ndarray, dt
         for _ in range(calls):
             run_lanes(name, x0, Yl, P, DT, Xl, OUTl)
 
+    single = info.get("precision") == "float"
+    if single:
+        float_args = _float_block((x0, Yl, P, DT, Xl, OUTl))
+
+    def float_calls() -> None:
+        for _ in range(calls):
+            run_lanes(name, *float_args)
+
     per = calls * lanes * n / 1e9
-    best_scalar = best_lanes = np.inf
+    best_scalar = best_lanes = best_float = np.inf
     for _ in range(repeat):  # alternating, as the streaming figures
         best_scalar = min(best_scalar, _best(scalar, 1) / per)
         best_lanes = min(best_lanes, _best(lanes_calls, 1) / per)
-    return best_scalar, best_lanes
+        if single:
+            best_float = min(best_float, _best(float_calls, 1) / per)
+    return best_scalar, best_lanes, best_float if single else None
 
 
-def _memory_floor_ns(info: dict[str, Any]) -> float:
+def _memory_floor_ns(info: dict[str, Any], size: int = 8) -> float:
     """ns per sample-lane to write one sample's states and outputs at :func:`write_bandwidth`
-    (the lanes stream X and OUT out: (nx + nout) values per sample-lane)."""
-    size = 8  # the host arrays are float64 for either precision
+    (the lanes stream X and OUT out: (nx + nout) values of ``size`` bytes per sample-lane:
+    8 for float64 arrays, whichever the precision, 4 for a float variant's float32 arrays)."""
     return (info["nx"] + info["nout"]) * size / write_bandwidth() * 1e9
 
 
@@ -783,19 +836,31 @@ def _split_counts(f: Any) -> tuple[int, int, dict[str, int]]:
     return setup.size1_out(0), fast.n_instructions(), counts
 
 
+def _ratio_cells(q: dict[str, Any]) -> str:
+    """The float32-array lanes' two ratio cells of :func:`table`."""
+    a, b = q.get("extension_vs_lanes_float"), q.get("extension_vs_lanes_float_cached")
+    return (f"{a:10.2f}" if a else f"{'n/a':>10s}") + (f"{b:9.2f}" if b else f"{'n/a':>9s}")
+
+
 def table(results: dict[str, Any]) -> str:
     """The results as an aligned text table, with the goals below."""
     with_base = any(r["ns_per_sample"].get("c_loop_baseline")
                     for r in results["observers"].values())
+    with_float = any(r["ns_per_sample"].get("extension_lanes_float")
+                     for r in results["observers"].values())
     cols = ("extension_run", "extension_lanes", "extension_lanes_in_place",
             "extension_lanes_road", "extension_run_cached",
-            "extension_lanes_cached", "c_loop", "c_loop_legacy",
+            "extension_lanes_cached",
+            *(("extension_lanes_float", "extension_lanes_float_cached") if with_float else ()),
+            "c_loop", "c_loop_legacy",
             *(("c_loop_baseline",) if with_base else ()), "casadi_vm", "numpy_oracle",
             "python_step")
-    short = {c: c.replace("extension_", "ext_").replace("_in_place", "_inpl") for c in cols}
+    short = {c: c.replace("extension_", "ext_").replace("_in_place", "_inpl")
+             .replace("_float_cached", "_f_cached") for c in cols}
     head = (f"{'observer':20s}" + "".join(f"{short[c]:>16s}" for c in cols)
             + f"{'ops':>7s}{'ext/C':>8s}{'legacy/C':>9s}{'ext/lanes':>10s}{'ext/road':>9s}"
-            f"{'cached':>8s}{'leg/lanes':>10s}{'leg/cached':>11s}"
+            f"{'cached':>8s}" + (f"{'ext/float':>10s}{'f_cached':>9s}" if with_float else "")
+            + f"{'leg/lanes':>10s}{'leg/cached':>11s}"
             f"{'floor':>7s}{'arith':>7s}{'memory':>7s}{'VM/ext':>8s}{'oracle/ext':>11s}")
     lines = [f"modelgen bench speed: {results['vehicle']}, ns per sample "
              f"({results['samples']} samples; VM {results['vm_samples']}, oracle "
@@ -818,6 +883,7 @@ def table(results: dict[str, Any]) -> str:
                      + (f"{lanes:10.2f}" if lanes else f"{'n/a':>10s}")
                      + (f"{road:9.2f}" if road else f"{'n/a':>9s}")
                      + (f"{cached:8.2f}" if cached else f"{'n/a':>8s}")
+                     + (_ratio_cells(q) if with_float else "")
                      + (f"{leg_lanes:10.2f}" if leg_lanes else f"{'n/a':>10s}")
                      + (f"{leg_cached:11.2f}" if leg_cached else f"{'n/a':>11s}")
                      + (f"{floor:7.1f}" if floor is not None else f"{'n/a':>7s}")
@@ -830,7 +896,8 @@ def table(results: dict[str, Any]) -> str:
         lines.append(f"lanes: L = {first['L']} per call ({results.get('precision', 'f64')}), "
                      f"{first['isa']}; "
                      "ext_lanes in ns per sample-lane, every state and output written "
-                     "(streamed past the cache; _inpl: in place; _road: the road only) "
+                     "(streamed past the cache; _inpl: in place; _road: the road only; "
+                     "_float: over float32 arrays) "
                      f"(_cached: {CACHED_SAMPLES} samples per drive, in cache); floor: the "
                      "lanes' divides and roots, arith: all their arithmetic, memory: their "
                      f"writes at {first.get('write_bandwidth_gb_s', 0.0):.1f} GB/s (ns per "
