@@ -471,6 +471,11 @@ def measure_observer(vehicle: str, method: str, scheme: str, Y: np.ndarray, dt: 
               "c_loop_legacy_vs_lanes_cached": (ns["c_loop_legacy"]
                                                 / ns["extension_lanes_cached"]
                                                 if lanes and ns["c_loop_legacy"] else None),
+              "c_loop_legacy_vs_lanes_float": (ns["c_loop_legacy"] / ns["extension_lanes_float"]
+                                               if floats and ns["c_loop_legacy"] else None),
+              "c_loop_legacy_vs_lanes_float_cached": (
+                  ns["c_loop_legacy"] / ns["extension_lanes_float_cached"]
+                  if floats and ns["c_loop_legacy"] else None),
               "casadi_vm_vs_extension": ns["casadi_vm"] / ext,
               "numpy_oracle_vs_extension": ns["numpy_oracle"] / ext,
               "python_step_vs_extension": ns["python_step"] / ext}
