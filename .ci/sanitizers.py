@@ -30,6 +30,7 @@ DRIVE = r"""
 import numpy as np
 from modelgen import _core
 from modelgen.estimation.observer import Observer
+from modelgen.runtime.aligned import aligned_empty
 from modelgen.runtime.core import compiled_model
 from modelgen.world.scenarios import scenario
 meas = scenario("quarter-car", length_m=6.0).simulate()  # the truth simulator and model
@@ -40,6 +41,17 @@ for method in ("smo1", "sta", "hosm", "hosm-model"):
         obs.run(meas, check=False)
         obs.run_many(pieces, check=False)
         obs.run_roads(pieces)  # the lanes writing selected outputs and the last state
+        if precision == "f32":  # float32 arrays end to end, written in place and streamed
+            obs.run_many(pieces, check=False, dtype=np.float32)
+            obs.run_roads(pieces, dtype=np.float32)
+            name, info = obs.core_name, _core.info(obs.core_name)
+            n, L = 50, info["lanes"]
+            args = [np.zeros((1, info["nx"], L), np.float32),
+                    np.full((1, n, info["ny"], L), 1e-3, np.float32),
+                    np.ones((L, info["np"])), np.full((L, 1), 1e-3),
+                    aligned_empty((1, n, info["nx"], L), np.float32),
+                    aligned_empty((1, n, info["nout"], L), np.float32)]
+            _core.run_lanes(name, *args, stream=True)  # aligned: the streamed copy
 print("drive done")
 """
 
@@ -68,7 +80,12 @@ def run_asan(module_dir: Path) -> int:
             "'tests/test_lanes.py::test_run_lanes_refuses_bad_arguments', "
             "'tests/test_lanes.py::test_road_only_lanes_equal_the_scalar_core', "
             "'tests/test_lanes.py::test_run_lanes_with_columns_keeps_the_last_state_and_the_"
-            "columns']))")
+            "columns', "
+            "'tests/test_lanes.py::test_float32_arrays_are_refused_where_they_do_not_fit', "
+            "'tests/test_lanes.py::test_streamed_rows_equal_the_rows_written_in_place"
+            "[f32-quarter_car]', "
+            "'tests/test_lanes.py::test_streamed_rows_equal_the_rows_written_in_place"
+            "[f64-full_car]']))")
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env)
     print(f"sanitizers: ASan+UBSan test run exit {done.returncode}")
     return done.returncode
