@@ -147,6 +147,14 @@ static void mg_stream_avx2(double *restrict dst, const double *restrict src, Py_
 #define MG_STREAM_FENCE() ((void)0)
 #endif
 
+/* Whether a group's X and OUT (`bytes` of them) are streamed (mg_lanes_run's `streamed`):
+ * with a stream copy on this machine and both 32-byte aligned. */
+static int mg_lanes_streams(mg_stream_f stream, const void *X, const void *OUT, int streamed,
+                            Py_ssize_t bytes) {
+    return stream && ((uintptr_t)X | (uintptr_t)OUT) % 32 == 0 &&
+           (streamed > 0 || (streamed < 0 && bytes > mg_stream_bytes()));
+}
+
 /* c = setup(p, dt) of each of the L drives of group g, into the lane-interleaved c of the
  * variant's precision (the float variant through the scalar float run's own buffers, p and dt
  * rounded to float exactly as there). Returns 0, or -1 when a setup call fails. */
@@ -210,8 +218,8 @@ static int mg_lanes_run(const mg_entry *e, work_t *m, void *buf, Py_ssize_t G, P
         double *Xg = cols ? X + g * sx : X + g * N * sx;
         double *Og = OUT + g * N * (cols ? ss : so);
         if (mg_lanes_setup(e, m, g, L, p, dt, c)) return -1;
-        if (!cols && stream && ((uintptr_t)Xg | (uintptr_t)Og) % 32 == 0 && (streamed > 0 ||
-            (streamed < 0 && N * (sx + so) * (Py_ssize_t)sizeof(double) > mg_stream_bytes()))) {
+        if (!cols && mg_lanes_streams(stream, Xg, Og, streamed,
+                                      N * (sx + so) * (Py_ssize_t)sizeof(double))) {
             memcpy(xa, xg, (size_t)sx * sizeof(double));
             for (Py_ssize_t k = 0; k < N; ++k) {
                 MG_LANES_STEP(xa, Yg + k * sy, xb, out);
@@ -280,8 +288,8 @@ static int mg_lanes_run_float(const mg_entry *e, work_t *m, void *buf, Py_ssize_
         float *Xg = cols ? X + g * sx : X + g * N * sx;
         float *Og = OUT + g * N * (cols ? ss : so);
         if (mg_lanes_setup(e, m, g, L, p, dt, c)) return -1;
-        if (!cols && stream && ((uintptr_t)Xg | (uintptr_t)Og) % 32 == 0 && (streamed > 0 ||
-            (streamed < 0 && N * (sx + so) * (Py_ssize_t)sizeof(float) > mg_stream_bytes()))) {
+        if (!cols && mg_lanes_streams(stream, Xg, Og, streamed,
+                                      N * (sx + so) * (Py_ssize_t)sizeof(float))) {
             memcpy(fa, xg, (size_t)sx * sizeof(float));
             for (Py_ssize_t k = 0; k < N; ++k) {
                 step(fa, Yg + k * sy, (const float *)c, fb, fo);

@@ -80,58 +80,44 @@ static const char *str_arg(PyObject *obj, const char *arg) {
     return text;
 }
 
-/* The index of the first non-finite value of v[0:n], or -1. Eight values at a time by the
- * exponent bits of their high words (all ones: inf or NaN) in 16-byte integer vectors, with
- * one branch per eight, then value by value from the step that holds one: about half the time
- * of a loop testing each value (0.13 against 0.24 ns per value on a Zen 5 core), which the
- * compiler does not vectorize because it stops at the first hit; the measurements are checked
- * on every call, eight values per sample for the full car. */
-static Py_ssize_t first_non_finite(const double *v, Py_ssize_t n) {
+/* The index of the first non-finite value of v[0:n] (doubles, or floats when `single`), or -1.
+ * 64 bytes at a time (eight doubles or sixteen floats) by the exponent bits of their 32-bit
+ * words in 16-byte integer vectors (all ones: inf or NaN; a double's low word never matches),
+ * with one branch per block, then value by value from the block that holds one: about half
+ * the time of a loop testing each value (0.13 against 0.24 ns per double on a Zen 5 core),
+ * which the compiler does not vectorize because it stops at the first hit; the measurements
+ * are checked on every call, eight values per sample for the full car. */
+static Py_ssize_t first_non_finite_of(const void *v, Py_ssize_t n, int single) {
+    const Py_ssize_t block = single ? 16 : 8;
     Py_ssize_t i = 0;
 #if (defined(__GNUC__) || defined(__clang__)) && defined(__BYTE_ORDER__) && \
     __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
     typedef unsigned int mg_v4u __attribute__((vector_size(16)));
     typedef int mg_v4i __attribute__((vector_size(16)));
-    const mg_v4u mask = {0, 0x7ff00000u, 0, 0x7ff00000u};
-    const mg_v4u all_ones = {1, 0x7ff00000u, 1, 0x7ff00000u};  /* the low words never match */
-    for (; i + 8 <= n; i += 8) {
+    const unsigned int e = single ? 0x7f800000u : 0x7ff00000u, lo = single ? e : 0u;
+    const mg_v4u mask = {lo, e, lo, e};
+    const mg_v4u match = {single ? e : 1u, e, single ? e : 1u, e};
+    const char *bytes = v;
+    for (; i + block <= n; i += block) {
         mg_v4u a, b, c, d;
-        memcpy(&a, v + i, sizeof a);
-        memcpy(&b, v + i + 2, sizeof b);
-        memcpy(&c, v + i + 4, sizeof c);
-        memcpy(&d, v + i + 6, sizeof d);
-        mg_v4i hit = ((a & mask) == all_ones) | ((b & mask) == all_ones) |
-                     ((c & mask) == all_ones) | ((d & mask) == all_ones);
+        const char *at = bytes + i * (single ? 4 : 8);
+        memcpy(&a, at, sizeof a);
+        memcpy(&b, at + 16, sizeof b);
+        memcpy(&c, at + 32, sizeof c);
+        memcpy(&d, at + 48, sizeof d);
+        mg_v4i hit = ((a & mask) == match) | ((b & mask) == match) | ((c & mask) == match) |
+                     ((d & mask) == match);
         if (hit[0] | hit[1] | hit[2] | hit[3]) break;
     }
 #endif
     for (; i < n; ++i)
-        if (!isfinite(v[i])) return i;
+        if (single ? !isfinite(((const float *)v)[i]) : !isfinite(((const double *)v)[i]))
+            return i;
     return -1;
 }
 
-/* first_non_finite over float values: sixteen per branch (their exponent bits), then one by
- * one from the block holding the hit. */
-static Py_ssize_t first_non_finite_float(const float *v, Py_ssize_t n) {
-    Py_ssize_t i = 0;
-#if defined(__GNUC__) || defined(__clang__)
-    typedef unsigned int mg_v4u __attribute__((vector_size(16)));
-    typedef int mg_v4i __attribute__((vector_size(16)));
-    const mg_v4u mask = {0x7f800000u, 0x7f800000u, 0x7f800000u, 0x7f800000u};
-    for (; i + 16 <= n; i += 16) {
-        mg_v4u a, b, c, d;
-        memcpy(&a, v + i, sizeof a);
-        memcpy(&b, v + i + 4, sizeof b);
-        memcpy(&c, v + i + 8, sizeof c);
-        memcpy(&d, v + i + 12, sizeof d);
-        mg_v4i hit = ((a & mask) == mask) | ((b & mask) == mask) | ((c & mask) == mask) |
-                     ((d & mask) == mask);
-        if (hit[0] | hit[1] | hit[2] | hit[3]) break;
-    }
-#endif
-    for (; i < n; ++i)
-        if (!isfinite(v[i])) return i;
-    return -1;
+static Py_ssize_t first_non_finite(const double *v, Py_ssize_t n) {
+    return first_non_finite_of(v, n, 0);
 }
 
 static int check_finite(const double *v, Py_ssize_t n, const char *arg) {
@@ -145,8 +131,7 @@ static int check_finite(const double *v, Py_ssize_t n, const char *arg) {
  * (1): ValueError naming sample and column (or index for rows == 1). */
 static int check_finite_values(const void *v, int single, Py_ssize_t rows, Py_ssize_t cols,
                                const char *arg) {
-    const Py_ssize_t i = single ? first_non_finite_float(v, rows * cols)
-                                : first_non_finite(v, rows * cols);
+    const Py_ssize_t i = first_non_finite_of(v, rows * cols, single);
     if (i < 0) return 0;
     PyErr_Format(PyExc_ValueError, "argument '%s' holds a non-finite value at sample %zd, "
                  "column %zd", arg, i / cols, i % cols);
