@@ -33,11 +33,13 @@ def _run(script: str, request) -> dict:
 
 
 def test_fuzz_the_compiled_core(request):
-    """run/model/truth with broken and valid arguments: a correct result or a TypeError/
+    """run/run_lanes/model/truth with broken and valid arguments: a correct result or a TypeError/
     ValueError/RuntimeError naming the argument, never a crash."""
     summary = _run("fuzz_core.py", request)
     outcomes = summary["outcomes"]
     assert outcomes["run"].get("ok", 0) > 0 and outcomes["run"].get("ValueError", 0) > 0
+    assert outcomes["run_lanes"].get("ok float32", 0) > 0  # a float variant's float32 arrays
+    assert outcomes["run_lanes"].get("ValueError", 0) > 0
     assert outcomes["model"].get("ok", 0) > 0 and outcomes["truth"].get("ok", 0) > 0
 
 

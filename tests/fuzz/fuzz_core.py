@@ -1,9 +1,10 @@
-"""Fuzz modelgen._core (run, model, truth) with hypothesis; run as a script in a subprocess
-(tests/test_fuzz.py), so a crash fails the test instead of killing pytest.
+"""Fuzz modelgen._core (run, run_lanes, model, truth) with hypothesis; run as a script in a
+subprocess (tests/test_fuzz.py), so a crash fails the test instead of killing pytest.
 
 Every call gets arguments drawn from valid and broken variants (shapes, dtypes, strides,
 read-only and aliased buffers, zero-length and large N, NaN/inf/denormal values, bad dt,
-unknown names). Acceptable: a result equal to a call with clean copies of the same valid
+unknown names; for run_lanes also float32 arrays, mixed dtypes, output columns and the
+streaming choice). Acceptable: a result equal to a call with clean copies of the same valid
 arguments, or TypeError/ValueError/RuntimeError whose message names the argument. Prints a
 JSON summary; exit 1 on anything else.
 """
@@ -136,6 +137,101 @@ def fuzz_run(data):
     record("run", "ok")
 
 
+LANES = [n for n in OBSERVERS if _core.info(n)["lanes"]]
+#: What a run_lanes refusal names: an argument, a dt or columns entry, or why the observer
+#: cannot take the call.
+LANES_NAMED = (*NAMED, "dt[", "columns", "no SIMD lanes", "float32 arrays")
+
+
+@st.composite
+def lanes_arg(draw, shape, real, writable=False, valid=False):
+    """:func:`array_arg` in ``real`` (float64 or float32): a float32 array is valid only
+    where the call is in float32."""
+    kind, a = draw(array_arg(shape, writable, valid))
+    if not isinstance(a, np.ndarray) or a.dtype == object or kind == "dtype":
+        return ("ok" if kind == "dtype" and a.dtype == real else kind), a
+    if a.dtype == real:
+        return kind, a
+    if kind in ("strided", "fortran"):  # the same layout again, in `real`
+        a = np.ascontiguousarray(a, real)
+        a = np.repeat(a, 2, axis=-1)[..., ::2] if kind == "strided" else np.asfortranarray(a)
+        return (kind if not a.flags.c_contiguous else "ok"), a
+    writeable = a.flags.writeable
+    a = a.astype(real)
+    a.flags.writeable = writeable
+    return kind, a
+
+
+@settings(max_examples=EXAMPLES, deadline=None, derandomize=True,
+          suppress_health_check=list(HealthCheck))
+@given(st.data())
+def fuzz_run_lanes(data):
+    name = data.draw(st.sampled_from([*LANES, *[n for n in OBSERVERS if n.endswith("baked")][:2],
+                                      "nope/sta/implicit/f64"]))
+    info = _core.info(name) if name in OBSERVERS else {"nx": 3, "ny": 2, "np": 2, "nout": 2,
+                                                       "lanes": 8, "precision": "double"}
+    nx, ny, npar, nout = info["nx"], info["ny"], info["np"], info["nout"]
+    L = info["lanes"] or 8
+    # float32 mostly where it fits (a float variant), now and then where it does not
+    fits32 = info.get("precision") == "float"
+    real = np.float32 if data.draw(st.integers(0, 7)) < (5 if fits32 else 1) else np.float64
+    g, n = data.draw(st.sampled_from([1, 2])), data.draw(st.sampled_from([1, 3, 40]))
+    columns = data.draw(st.sampled_from([None, None, [0], [nout - 1, 0, 0], [], [nout],
+                                         [-1], ["u"], 3]))
+    sel = len(columns) if isinstance(columns, list) else 0
+    valid = data.draw(st.booleans())
+    kinds, args = {}, {}
+    out_shape = (g, n, nout, L) if columns is None else (g, n, sel, L)
+    x_shape = (g, n, nx, L) if columns is None else (g, nx, L)
+    for arg, shape, writable, kind in (("x0", (g, nx, L), False, real),
+                                       ("Y", (g, n, ny, L), False, real),
+                                       ("p", (g * L, npar), False, np.float64),
+                                       ("dt", (g * L, 1), False, np.float64),
+                                       ("X", x_shape, True, real),
+                                       ("OUT", out_shape, True, real)):
+        kinds[arg], args[arg] = data.draw(lanes_arg(shape, kind, writable, valid))
+    if isinstance(args["dt"], np.ndarray) and args["dt"].dtype == np.float64 and \
+            args["dt"].size and kinds["dt"] in ("ok", "readonly"):
+        args["dt"] = np.full(args["dt"].shape, 1e-3)
+        bad = data.draw(st.sampled_from([None] * 4 + [0.0, -1e-3, np.nan, np.inf]))
+        if bad is not None:
+            args["dt"][data.draw(st.integers(0, args["dt"].shape[0] - 1)), 0] = bad
+    if data.draw(st.integers(0, 5)) == 0 and kinds["X"] == kinds["OUT"] == "ok":
+        block = np.zeros(args["X"].size + args["OUT"].size, real)  # OUT overlapping X
+        args["X"] = block[:args["X"].size].reshape(args["X"].shape)
+        args["OUT"] = block[args["X"].size // 2:][:args["OUT"].size].reshape(out_shape)
+        kinds["alias"] = "alias"
+    stream = data.draw(st.sampled_from([None, True, False, "yes"]))
+    try:
+        _core.run_lanes(name, args["x0"], args["Y"], args["p"], args["dt"], args["X"],
+                        args["OUT"], columns, stream=stream)
+    except BaseException as exc:  # noqa: BLE001 - classified below
+        if not isinstance(exc, TypeError | ValueError | RuntimeError | OverflowError):
+            raise AssertionError(f"run_lanes: unexpected {type(exc).__name__}: {exc}") from exc
+        if not any(w in str(exc) for w in LANES_NAMED):
+            raise AssertionError(f"run_lanes: message names no argument: {exc!r}") from exc
+        record("run_lanes", type(exc).__name__)
+        return
+    fits = name in LANES and (real == np.float64 or info["precision"] == "float") and \
+        (columns is None or (0 < sel <= nout and all(isinstance(c, int) and 0 <= c < nout
+                                                     for c in columns)))
+    if not (fits and all(k == "ok" for k in kinds.values())):
+        raise AssertionError(f"run_lanes accepted invalid arguments: {kinds}, {name!r}, "
+                             f"{real.__name__}, columns={columns!r}")
+    if not (finite_ok(args["x0"], args["Y"], args["p"]) and np.all(args["dt"] > 0)
+            and np.all(np.isfinite(args["dt"]))):
+        raise AssertionError("run_lanes accepted a non-finite input or dt")
+    X2, O2 = np.empty(x_shape, real), np.empty(out_shape, real)
+    _core.run_lanes(name, np.array(args["x0"]), np.array(args["Y"]), np.array(args["p"]),
+                    np.array(args["dt"]), X2, O2, columns, stream=not stream)
+    if not (np.array_equal(args["X"], X2, equal_nan=True)
+            and np.array_equal(args["OUT"], O2, equal_nan=True)):
+        raise AssertionError("run_lanes' result differs from a call with clean copies")
+    record("run_lanes", "ok")
+    if real == np.float32:
+        record("run_lanes", "ok float32")
+
+
 @settings(max_examples=EXAMPLES, deadline=None, derandomize=True,
           suppress_health_check=list(HealthCheck))
 @given(st.data())
@@ -182,7 +278,7 @@ def fuzz_model_and_truth(data):
 
 def main() -> int:
     failures = []
-    for target in (fuzz_run, fuzz_model_and_truth):
+    for target in (fuzz_run, fuzz_run_lanes, fuzz_model_and_truth):
         try:
             target()
         except BaseException as exc:  # noqa: BLE001 - reported, then exit 1
