@@ -145,6 +145,41 @@ def test_python_api_takes_the_path(drive, trailer, monkeypatch):
     assert obs.core.__name__.startswith("mg_core_tandem_trailer_")
 
 
+def test_a_user_vehicle_runs_in_lanes_too(drive, trailer, monkeypatch):
+    """The user core has the SIMD lanes of every observer: several drives of the trailer at
+    once (pieces of the simulated drive, of different lengths) equal run() bit for bit, in
+    double and, with float32 arrays end to end, in float."""
+    import dataclasses
+
+    import numpy as np
+
+    _, _, _, cache = drive
+    monkeypatch.setenv("MODELGEN_CACHE", str(cache))
+    m = modelgen.load_measurement(trailer / "m.csv")
+
+    def piece(start: int, length: int):
+        part = slice(start, start + length)
+        return dataclasses.replace(
+            m, time=m.time[part] - m.time[start], distance=m.distance[part] - m.distance[start],
+            speed=m.speed[part], channels={k: v[part] for k, v in m.channels.items()},
+            truth=None)
+
+    drives = [piece(113 * k, 1200 - 50 * (k % 3)) for k in range(16)]  # full lanes groups
+    for precision in ("f64", "f32"):
+        obs = modelgen.Observer(trailer / "tandem_trailer.py", "sta", "implicit",
+                                params=trailer / "tandem_trailer.toml", precision=precision)
+        assert obs.core.info(obs.core_name)["lanes"] > 0
+        singles = [obs.run(d, check=False) for d in drives]
+        for est, one in zip(obs.run_many(drives, check=False), singles, strict=True):
+            assert est.states.base is not None  # in lanes, not the scalar fallback
+            np.testing.assert_array_equal(est.states, one.states)
+            np.testing.assert_array_equal(est.u, one.u)
+        if precision == "f32":
+            for est, one in zip(obs.run_many(drives, check=False, dtype=np.float32), singles,
+                                strict=True):
+                np.testing.assert_array_equal(est.u, one.u.astype(np.float32))
+
+
 def test_a_builtin_vehicle_builds_through_the_same_path(tmp_path):
     """A built-in vehicle is a vehicle file like any other: the same build verifies it."""
     run = cli(["build", "quarter_car", "--json"], tmp_path, tmp_path / "cache")
