@@ -4,10 +4,12 @@ For every full-car observer, five ways of running the same generated step functi
 :mod:`modelgen.analysis.bench.speed`, which ``modelgen bench speed`` runs with more samples and
 prints as a table): the extension's batch run, the plain C loop over the same generated file
 compiled with the extension's flags, CasADi's VM (``mapaccum``), the NumPy oracle
-(:func:`modelgen.observers.oracle.step`), and one ``_core.run`` call per sample from Python.
-Each benchmark records ``samples`` in its extra_info, so nanoseconds per sample are
-``stats.min / samples``; ``test_ratios`` (last) puts the ratios of the minima into its
-extra_info and prints them. Nothing here asserts a timing: under
+(:func:`modelgen.observers.oracle.step`), and one ``_core.run`` call per sample from Python;
+then the SIMD lanes (``_core.run_lanes``, L drives of N / L samples) next to the scalar run
+of the same variant: double, float over double arrays and float over float32 arrays.
+Each benchmark records ``samples`` in its extra_info (sample-lanes for the lanes), so
+nanoseconds per sample are ``stats.min / samples``; ``test_ratios`` (last) puts the ratios of
+the minima into its extra_info and prints them. Nothing here asserts a timing: under
 ``--benchmark-disable`` (the default of this project's pytest configuration) every function
 runs once, as a smoke test.
 """
@@ -142,6 +144,70 @@ def test_python_step(benchmark, name, inputs, setups):
     _record(benchmark, name, "python_step", N_CALL)
 
 
+#: The lanes' variants: (precision, array dtype).
+LANES_KINDS = {"f64": ("f64", np.float64), "f32": ("f32", np.float64),
+               "f32-float32": ("f32", np.float32)}
+
+
+@pytest.fixture(scope="module")
+def lanes_blocks(inputs):
+    """Per (observer, lanes kind): the Observer and run_lanes' arguments over L drives of
+    N_RUN / L samples (consecutive pieces of the samples), 64-byte aligned."""
+    from modelgen.runtime.aligned import aligned_empty
+
+    Y, dt, v = inputs
+    cache = {}
+
+    def block(name: str, kind: str):
+        if (name, kind) not in cache:
+            precision, real = LANES_KINDS[kind]
+            method, _, scheme = name.partition("/")
+            ob = Observer(VEHICLE, method, scheme, precision=precision)
+            info = _core.info(ob.core_name)
+            lanes, n = info["lanes"], N_RUN // info["lanes"]
+            p = ob.parameter_vector(ob.design(dt, v)["gains"], v)
+            Yl = aligned_empty((1, n, info["ny"], lanes), real)
+            Yl[0] = np.moveaxis(np.stack([Y[k * n:(k + 1) * n] for k in range(lanes)]), 0, -1)
+            x0 = np.stack([ob.initial_state(Y[k * n]) for k in range(lanes)]).T[None]
+            X = aligned_empty((1, n, info["nx"], lanes), real)
+            OUT = aligned_empty((1, n, info["nout"], lanes), real)
+            cache[name, kind] = ob, (np.ascontiguousarray(x0, real), Yl,
+                                     np.tile(p, (lanes, 1)), np.full((lanes, 1), dt), X, OUT)
+        return cache[name, kind]
+
+    return block
+
+
+@pytest.mark.parametrize("kind", list(LANES_KINDS))
+@pytest.mark.parametrize("name", OBSERVERS)
+def test_lanes(benchmark, name, kind, lanes_blocks):
+    ob, args = lanes_blocks(name, kind)
+    benchmark.group = name
+    benchmark(_core.run_lanes, ob.core_name, *args)
+    X, Y = args[4], args[1]
+    _record(benchmark, name, f"lanes_{kind}", X.shape[1] * X.shape[3])
+    # lane 0 is the scalar run of its drive (float32 y: the same values widened)
+    Xs, OUTs = np.empty(X.shape[1:3]), np.empty(args[5].shape[1:3])
+    _core.run(ob.core_name, args[0][0, :, 0].astype(np.float64),
+              np.ascontiguousarray(Y[0, :, :, 0], np.float64), args[2][0], float(args[3][0, 0]),
+              Xs, OUTs)
+    assert np.array_equal(X[0, :, :, 0], Xs) and np.array_equal(args[5][0, :, :, 0], OUTs)
+
+
+@pytest.mark.parametrize("name", OBSERVERS)
+def test_extension_run_float(benchmark, name, inputs):
+    """The scalar run of the float variant: the basis of the float lanes' ratios."""
+    Y, dt, v = inputs
+    method, _, scheme = name.partition("/")
+    ob = Observer(VEHICLE, method, scheme, precision="f32")
+    info = _core.info(ob.core_name)
+    p = ob.parameter_vector(ob.design(dt, v)["gains"], v)
+    X, OUT = np.empty((N_RUN, info["nx"])), np.empty((N_RUN, info["nout"]))
+    benchmark.group = name
+    benchmark(_core.run, ob.core_name, ob.initial_state(Y[0]), Y, p, dt, X, OUT)
+    _record(benchmark, name, "extension_run_f32", N_RUN)
+
+
 def test_ratios(benchmark):
     """The ratios of the minima above (needs --benchmark-enable), printed and in extra_info."""
     benchmark(lambda: None)
@@ -153,10 +219,17 @@ def test_ratios(benchmark):
                             "extension_vs_c_loop": ext / ns["c_loop"],
                             "casadi_vm_vs_extension": ns["casadi_vm"] / ext,
                             "numpy_oracle_vs_extension": ns["numpy_oracle"] / ext}
+            for kind in LANES_KINDS:  # the lanes against the scalar run of their variant
+                basis = ns.get("extension_run_f32" if kind.startswith("f32") else
+                               "extension_run")
+                if basis and ns.get(f"lanes_{kind}"):
+                    ratios[name][f"extension_vs_lanes_{kind}"] = basis / ns[f"lanes_{kind}"]
     if not ratios:
         pytest.skip("no timings collected (run with --benchmark-enable)")
     benchmark.extra_info["ratios"] = ratios
     for name, r in ratios.items():
         print(f"{name:20s} ext {r['ns_per_sample']['extension_run']:8.1f} ns  "
               f"ext/C {r['extension_vs_c_loop']:5.2f}  VM/ext {r['casadi_vm_vs_extension']:5.1f}"
-              f"  oracle/ext {r['numpy_oracle_vs_extension']:6.0f}")
+              f"  oracle/ext {r['numpy_oracle_vs_extension']:6.0f}"
+              + "".join(f"  {k.removeprefix('extension_vs_')} {v:5.2f}" for k, v in r.items()
+                        if k.startswith("extension_vs_lanes")))
