@@ -390,6 +390,30 @@ def test_float32_arrays_are_refused_where_they_do_not_fit():
         obs.run_roads(ms, dtype="double-ish")
 
 
+def test_a_float32_estimate_saves_as_the_rounded_double_one(tmp_path):
+    """save_estimate of a float32 estimate (CSV and ERD) writes the bytes of the double
+    estimate rounded to float32: nothing in the files depends on the arrays' dtype."""
+    import modelgen
+
+    ms = drives("quarter_car")
+    obs = Observer("quarter_car", "sta", "implicit", precision="f32")
+    est = obs.run_many(list(ms[:8]), dtype=np.float32)[0]
+    one = obs.run(ms[0])
+
+    def r(a):
+        return a.astype(np.float32).astype(np.float64)
+
+    rounded = dataclasses.replace(one, states=r(one.states), zeta=r(one.zeta), u=r(one.u),
+                                  q_hat=r(one.q_hat), qd_hat=r(one.qd_hat),
+                                  diagnostics={k: r(v) for k, v in one.diagnostics.items()})
+    units = obs.model.coordinate_units
+    for suffix in ("csv", "erd"):
+        a, b = tmp_path / f"float32.{suffix}", tmp_path / f"rounded.{suffix}"
+        modelgen.save_estimate(a, est, units)
+        modelgen.save_estimate(b, rounded, units)
+        assert a.read_bytes() == b.read_bytes(), suffix
+
+
 def test_float32_runs_on_the_scalar_core_are_rounded_too():
     """The drives run_many leaves to the scalar core (a sparse group, a drive with gaps) come
     back float32 as well, run()'s values rounded."""
