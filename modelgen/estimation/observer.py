@@ -404,7 +404,8 @@ class Observer:
         check : bool
             As for :meth:`run`, per drive.
         dtype : numpy.float64 or numpy.float32
-            The estimates' arrays. float32 (an observer built with ``precision="f32"``
+            The estimates' arrays of values (time and distance stay float64, as the
+            measurement's). float32 (an observer built with ``precision="f32"``
             only) runs the lanes' all-float build over float32 arrays end to end: no
             conversion and half the memory traffic, about 1.8x faster in the cache
             (benchmarks/README.md). Its estimates equal :meth:`run`'s rounded to float32
