@@ -1,0 +1,120 @@
+"""Standstill: the stretches where the vehicle stands or crawls are cut out of a drive.
+
+Below a crawl the measured motion no longer carries the road. The road excites the body and
+wheel at speed / wavelength: at 0.5 m/s the shortest wave the estimates report (0.5 m, the
+0.5-50 m band) arrives at 1 Hz, and a 1 mm amplitude of it accelerates the wheel by
+(2 pi 1 Hz)^2 x 1 mm = 0.04 m/s^2, twice an accelerometer's 0.02 m/s^2 noise; longer waves
+and slower speeds fall under the noise with the square of the frequency. The observers'
+gains are designed for the drive's speed (the unknown input's rate scales with it), and the
+integrators' high-pass sits at (drive speed) / 250 m: a stretch at a small fraction of the
+drive's speed sees neither assumption hold. Where the vehicle stands, the distance does not
+advance, so the profile as a function of distance folds onto one point.
+
+So such stretches become gaps (:func:`mark_standstill`): every sensor channel is NaN there,
+speed and distance stay as they are (finite), and the gap machinery
+(:mod:`modelgen.estimation.gaps`, docs/robustness.md) restarts the observers after each
+stretch and marks the stretch (and the settling after it) not valid. ``below_mps`` =
+:data:`BELOW_MPS` follows from the noise argument above; ``min_s`` = :data:`MIN_S`: a dip
+shorter than a second below 0.5 m/s covers under half a metre, less than the shortest wave
+reported, and cutting it would cost a restart (0.5 s of settling) for nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from modelgen.errors import DataError, SpecError
+
+Array = NDArray[np.float64]
+#: Speed (m/s) below which the vehicle stands or crawls (module doc).
+BELOW_MPS = 0.5
+#: The shortest stretch (s) that is cut out (module doc).
+MIN_S = 1.0
+
+
+def standstill_intervals(time_s: Array, speed_mps: Array, *, below_mps: float = BELOW_MPS,
+                         min_s: float = MIN_S) -> list[tuple[int, int]]:
+    """Half-open sample ranges ``[first, end)`` where the speed stays below ``below_mps``.
+
+    Parameters
+    ----------
+    time_s : (N,) s, increasing.
+    speed_mps : (N,) m/s.
+    below_mps : float, m/s, > 0.
+    min_s : float, s, >= 0: runs lasting less (end - first samples x the median step) are kept.
+
+    Returns
+    -------
+    list of (first, end), sample indices, in time order.
+    """
+    if not (below_mps > 0 and np.isfinite(below_mps) and min_s >= 0 and np.isfinite(min_s)):
+        raise SpecError(f"standstill needs below_mps > 0 and min_s >= 0, got {below_mps!r}, "
+                        f"{min_s!r}")
+    t = np.asarray(time_s, dtype=np.float64)
+    v = np.asarray(speed_mps, dtype=np.float64)
+    if t.shape != v.shape or t.ndim != 1:
+        raise DataError(f"time and speed need one value per sample, got {t.shape}, {v.shape}")
+    if t.size < 2:
+        return []
+    step = float(np.median(np.diff(t)))
+    slow = np.abs(v) < below_mps
+    edges = np.diff(np.concatenate([[0], slow.astype(np.int8), [0]]))
+    firsts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return [(int(a), int(b)) for a, b in zip(firsts, ends, strict=True)
+            if (b - a) * step >= min_s - 1e-9]
+
+
+def mark_standstill(meas: Any, *, below_mps: float = BELOW_MPS, min_s: float = MIN_S
+                    ) -> tuple[Any, dict[str, Any]]:
+    """A copy of ``meas`` whose standstill stretches are gaps, and the record of them.
+
+    Parameters
+    ----------
+    meas : Measurement
+    below_mps, min_s : see :func:`standstill_intervals`.
+
+    Returns
+    -------
+    Measurement
+        Sensor channels NaN in every interval (the truth, time, speed and distance as they
+        are); ``metadata["standstill"]`` is the record. The same object when nothing stands.
+    record : dict
+        ``below_mps``, ``min_s``, ``intervals`` (list of ``{"first", "end"`` samples,
+        ``"start_s", "end_s", "start_m", "end_m"}``), ``samples`` (how many are cut) and
+        ``share`` (of the drive).
+
+    Raises
+    ------
+    DataError
+        If the vehicle stands for the whole drive (nothing left to estimate).
+    """
+    spans = standstill_intervals(meas.time, meas.speed, below_mps=below_mps, min_s=min_s)
+    n = len(meas.time)
+    cut = np.zeros(n, dtype=bool)
+    for a, b in spans:
+        cut[a:b] = True
+    t, d = np.asarray(meas.time, float), np.asarray(meas.distance, float)
+    last = n - 1
+    record = {"below_mps": below_mps, "min_s": min_s, "samples": int(cut.sum()),
+              "share": round(float(cut.mean()), 6),
+              "intervals": [{"first": a, "end": b, "start_s": round(float(t[a]), 9),
+                             "end_s": round(float(t[min(b, last)]), 9),
+                             "start_m": round(float(d[a]), 6),
+                             "end_m": round(float(d[min(b, last)]), 6)} for a, b in spans]}
+    if not spans:
+        return meas, record
+    if cut.all():
+        raise DataError(f"the vehicle stands (speed below {below_mps:g} m/s) for the whole "
+                        "drive: there is no road to estimate; check the speed channel and "
+                        "its unit")
+    channels = {}
+    for name, values in meas.channels.items():
+        out = np.array(values, dtype=np.float64)
+        out[cut] = np.nan
+        channels[name] = out
+    metadata = {**meas.metadata, "standstill": record}
+    return replace(meas, channels=channels, metadata=metadata), record
