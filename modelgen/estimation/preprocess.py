@@ -60,7 +60,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from modelgen.errors import DataError
-from modelgen.estimation.gaps import interpolated_measurement
+from modelgen.estimation.gaps import DEFAULT_MAX_GAP_S, interpolated_measurement
 from modelgen.model.parameters import ParameterSet
 from modelgen.model.vehicle import VehicleModel
 from modelgen.runtime.core import compiled_model
@@ -78,6 +78,14 @@ SHORTEST_WAVE = 0.5
 RANK_TOLERANCE = 1e-9
 #: Smallest sigma a row is weighted with (a noise-free channel), in its SI unit.
 SIGMA_FLOOR = 1e-12
+#: A gap in every channel longer than this (s; a standstill cut out, a logger that stopped)
+#: splits the integrations: each piece is integrated on its own, as the observers restart
+#: after such a gap (:data:`modelgen.estimation.gaps.DEFAULT_MAX_GAP_S`). Interpolated
+#: through the integrators instead, the accelerations at the gap's two ends would be held
+#: across it and integrated twice: a T^2 / 2, 0.9 m for a wheel's 20 m/s^2 over 0.3 s, enough
+#: to make an observer diverge, and the zero-phase high-pass spreads it over the samples
+#: either side.
+SPLIT_GAP_S = DEFAULT_MAX_GAP_S
 
 
 def _highpass(speed: float, longest_wave_m: float, dt: float) -> Array:
@@ -579,13 +587,43 @@ def measured_coordinates(meas: Any, model: VehicleModel, params: ParameterSet,
         b = np.column_stack(columns)
         b[lost] = np.nan
         return b
-    Y = _combined(meas, plan, columns, longest_wave_m)
+    Y = np.full((len(meas.time), plan.G.shape[0]), np.nan)
+    for a, b in _pieces(lost.all(axis=1), meas.dt) if lost.any() else [(0, len(meas.time))]:
+        piece = meas if (a, b) == (0, len(meas.time)) else _piece(meas, a, b)
+        Y[a:b] = _combined(piece, plan, [c[a:b] for c in columns], longest_wave_m)
     if lost.any():
         uses = np.abs(plan.G) > 0  # (n_q, n_channels)
         if plan.dynamic is not None:
             uses[list(plan.dynamic.unknown), :] = True
         Y[(lost.astype(np.int64) @ uses.T.astype(np.int64)) > 0] = np.nan
     return Y
+
+
+def long_gaps(gone: NDArray[np.bool_], dt: float) -> NDArray[np.bool_]:
+    """The samples (N,) of the runs of ``gone`` (N,) (every channel missing) longer than
+    :data:`SPLIT_GAP_S`."""
+    edges = np.diff(np.concatenate([[0], gone.astype(np.int8), [0]]))
+    out = np.zeros(gone.size, dtype=bool)
+    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+        if (b - a) * dt > SPLIT_GAP_S + 1e-12:
+            out[a:b] = True
+    return out
+
+
+def _pieces(gone: NDArray[np.bool_], dt: float) -> list[tuple[int, int]]:
+    """[first, end) of the stretches between the :func:`long_gaps` of ``gone`` (N,);
+    stretches shorter than 3 samples are left out (NaN)."""
+    edges = np.diff(np.concatenate([[1], long_gaps(gone, dt).astype(np.int8), [1]]))
+    return [(int(a), int(b)) for a, b in zip(np.flatnonzero(edges == -1),
+                                             np.flatnonzero(edges == 1), strict=True)
+            if b - a >= 3]
+
+
+def _piece(meas: Any, a: int, b: int) -> Any:
+    from dataclasses import replace
+
+    return replace(meas, time=meas.time[a:b], distance=meas.distance[a:b],
+                   speed=meas.speed[a:b], channels={n: v[a:b] for n, v in meas.channels.items()})
 
 
 def _combined(meas: Any, plan: Reconstruction, columns: list[Array], longest_wave_m: float

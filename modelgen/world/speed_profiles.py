@@ -96,8 +96,15 @@ def drive_samples(profile: SpeedProfile, length_m: float, rate_hz: float
     the piecewise-linear profile sampled at its knots' resolution) has covered the length.
     """
     dt = 1.0 / rate_hz
-    slowest = min(profile.knots_kmh) / 3.6
-    n_max = int(math.ceil(length_m / slowest * rate_hz)) + 2
+    # How long the drive lasts, from the distance over the knots (a slowest-speed bound would
+    # ask for millions of samples of a profile that crawls or nearly stops for a while).
+    knots_mps = np.asarray(profile.knots_kmh) / 3.6
+    over_knots = float(np.sum(0.5 * np.diff(profile.knots_s) * (knots_mps[1:] + knots_mps[:-1])))
+    if profile.cycle:
+        duration = math.ceil(length_m / over_knots) * profile.knots_s[-1]
+    else:
+        duration = profile.knots_s[-1] + max(length_m - over_knots, 0.0) / knots_mps[-1]
+    n_max = int(math.ceil((1.01 * duration + 1.0) * rate_hz)) + 2  # margin: sampled trapezoid
     time = np.arange(n_max) * dt
     speed = profile.at(time)
     x = np.concatenate([[0.0], np.cumsum(0.5 * dt * (speed[1:] + speed[:-1]))])

@@ -45,6 +45,8 @@ class BaselineEstimate:
         How it was made (the method's settings, parameters, the sensor check's record).
     vehicle : str
         The vehicle's name.
+    valid : ndarray (N,) bool or None
+        False where a channel was missing (a gap, a standstill cut out); None: all valid.
     """
 
     method: str
@@ -56,6 +58,7 @@ class BaselineEstimate:
     qd_hat: Array | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
     vehicle: str = ""
+    valid: NDArray[np.bool_] | None = None
 
     def road(self, name: str) -> Array:
         """The road height (m) under the tyre ``name``."""

@@ -308,12 +308,13 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     BaselineEstimate
         ``u`` (N, n_u) m, ``q_hat``, ``qd_hat`` (N, n_q).
     """
-    from modelgen.estimation.gaps import interpolated_measurement
+    from modelgen.estimation.gaps import interpolated, interpolated_measurement
     from modelgen.estimation.inputs import parameters_of, vehicle_of
     from modelgen.estimation.preprocess import (
         channel_sigmas,
         channel_values,
         channel_verdict,
+        long_gaps,
         measured_coordinates,
         measurement_sigmas,
         reconstruction,
@@ -321,10 +322,15 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     from modelgen.runtime.core import compiled_model
 
     measurement.validate(gaps=True)
-    missing = int(np.isnan(np.column_stack(list(measurement.channels.values()))).any(axis=1)
-                  .sum()) if measurement.channels else 0
+    lost = np.isnan(np.column_stack(list(measurement.channels.values()))) \
+        if measurement.channels else np.zeros((len(measurement.time), 1), dtype=bool)
+    missing = int(lost.any(axis=1).sum())
+    # A gap in every channel longer than SPLIT_GAP_S (a standstill cut out, a logger that
+    # stopped) splits the drive: each piece is filtered on its own (below); shorter gaps are
+    # interpolated between their ends, as the observers' default offline bridge does.
+    gone = long_gaps(lost.all(axis=1), measurement.dt)
+    original = measurement
     if missing:
-        # offline, as the observers' default bridge: each gap interpolated between its ends
         measurement = interpolated_measurement(measurement)
     model = vehicle_of(measurement)
     pset = parameters_of(measurement, model, params)
@@ -340,7 +346,12 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     except DataError:
         plan = None
     if plan is not None and plan.dynamic is None:
-        Y = measured_coordinates(measurement, model, pset, plan=plan)
+        # With long gaps, the coordinates of the gapped measurement (its integrations split
+        # at them; shorter gaps interpolated in y).
+        Y = measured_coordinates(original if gone.any() else measurement, model, pset,
+                                 plan=plan)
+        if gone.any():
+            Y = interpolated(Y)
         sig = measurement_sigmas(measurement, model, pset, sigmas, plan=plan)
         rows, used = None, "coordinates"
     else:
@@ -352,21 +363,36 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     km = kalman_model(lin, measurement.dt, speed, rc, sig, road_model=road_model,
                       corner=corner, model_noise=model_noise, rows=rows)
     n, m = km.n_q, km.n_u
-    x0 = np.zeros(2 * n + m)
-    if rows is None:
-        x0[:n] = Y[0]
-    _, X = filter_smooth(km, np.ascontiguousarray(Y, float), x0, smooth)
+    X = np.empty((Y.shape[0], 2 * n + m))
+    for a, b in _pieces(gone):
+        # Each stretch between long gaps is filtered (and smoothed) on its own, from its own
+        # start, as the observers restart after a long gap; the gap's rows are held from the
+        # piece before (after, at the start) and marked not valid.
+        x0 = np.zeros(2 * n + m)
+        if rows is None:
+            x0[:n] = Y[a]
+        _, X[a:b] = filter_smooth(km, np.ascontiguousarray(Y[a:b], float), x0, smooth)
+    filled = np.flatnonzero(~gone)
+    X[gone] = X[filled[np.clip(np.searchsorted(filled, np.flatnonzero(gone)) - 1, 0, None)]]
     name = "akf-rts" if smooth else "akf"
     return BaselineEstimate(name, np.asarray(measurement.time, float),
                             np.asarray(measurement.distance, float), X[:, 2 * n:], model.inputs,
                             X[:, :n], X[:, n:2 * n],
                             {"road_class": rc, "road_model": road_model, "sigmas": sig.tolist(),
                              "model_noise": model_noise, "measurement": used,
-                             "gaps": {"missing_samples": missing, "bridge": "interpolate"},
+                             "gaps": {"missing_samples": missing, "bridge": "interpolate",
+                                      "held_samples": int(gone.sum())},
                              "sensors": {"verdict": verdict.verdict, "inputs": verdict.inputs,
                                          "channels": list(verdict.channels)},
                              "params": pset.name, "param_values": dict(pset.values)},
-                            model.name)
+                            model.name, valid=~lost.any(axis=1) if missing else None)
+
+
+def _pieces(gone: Array) -> list[tuple[int, int]]:
+    """[first, end) of the runs of False in ``gone`` (N,)."""
+    edges = np.diff(np.concatenate([[1], gone.astype(np.int8), [1]]))
+    return list(zip(np.flatnonzero(edges == -1).tolist(), np.flatnonzero(edges == 1).tolist(),
+                    strict=True))
 
 
 def raw_channels(measurement: Any, model: Any) -> list[Any]:
