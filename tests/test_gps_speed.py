@@ -125,3 +125,17 @@ def test_refusals_name_the_columns():
         speed_from_positions(t, parked, np.full(t.size, START[1]))
     with pytest.raises(DataError, match="within"):
         speed_from_positions(t, lat * 1e7, lon)
+
+
+def test_a_track_across_the_antimeridian():
+    # Heading east from 179.996 deg E: longitudes wrap to -180; the distance does not jump.
+    t = np.arange(0.0, 60.0, 0.01)
+    d = 15.0 * t
+    pos = track(d, (10.0, 179.996, 90.0))
+    lon = (pos["lon_deg"] + 180.0) % 360.0 - 180.0
+    assert lon.min() < -179.9 and lon.max() > 179.9
+    k = np.arange(t.size) // 10 * 10  # 10 Hz fixes, held
+    speed, distance, _ = speed_from_positions(t, pos["lat_deg"][k], lon[k])
+    # Noise-free fixes: only the smoothing of the 0.1 s hold is left.
+    assert abs(distance[-1] - d[-1]) < 1.0
+    np.testing.assert_allclose(speed[500:-500], 15.0, atol=0.05)

@@ -106,3 +106,21 @@ def test_refusals():
         vertical_acceleration(g, meas.dt, meas.speed)
     with pytest.raises(DataError, match="at least 10 s"):
         vertical_acceleration(f[:1000], meas.dt, meas.speed[:1000])
+
+
+def test_a_can_speed_held_at_10_hz_and_rounded_to_1_kmh_finds_the_same_axes():
+    # A logger's speed: CAN at 10 Hz, held between messages, in whole km/h. Its derivative is
+    # spikes at the updates; low-passed at 0.5 Hz they are the same braking.
+    meas = _drive(stop_and_go(72, 10, cruise_s=10, crawl_s=3, accel_mps2=2.0))
+    rng = np.random.default_rng(5)
+    R = Rotation.random(random_state=rng).as_matrix()
+    f, *_ = _reading(meas, R, rng)
+    held = meas.speed[(np.arange(len(meas)) // 20) * 20]
+    can = np.round(held * 3.6) / 3.6
+    _, exact = vertical_acceleration(f, meas.dt, meas.speed)
+    _, info = vertical_acceleration(f, meas.dt, can)
+    Rhat = np.array(info["rotation"])
+    assert info["heading_known"]
+    assert np.degrees(np.arccos(Rhat[0] @ R[0])) < info["heading_uncertainty_deg"]
+    assert np.degrees(np.arccos(Rhat[2] @ R[2])) < info["tilt_uncertainty_deg"]
+    assert info["heading_uncertainty_deg"] < 1.1 * exact["heading_uncertainty_deg"]
