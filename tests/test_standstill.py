@@ -41,6 +41,37 @@ def test_intervals_of_a_known_speed_trace():
     assert standstill_intervals(t, v, min_s=0.5) == [(200, 500), (800, 850), (1800, 2000)]
     assert standstill_intervals(t, v, below_mps=0.25) == [(200, 500)]
     assert standstill_intervals(t, np.full(t.size, 5.0)) == []
+    # A jittery speed at a standstill (a wheel-speed sensor's scatter, 0.3 m/s, moments above
+    # the threshold): the mean over a second stays below it, one stop.
+    jitter = np.abs(np.random.default_rng(1).normal(0.0, 0.3, t.size))
+    noisy = np.where((t >= 2.0) & (t < 5.0), jitter, v)
+    assert np.sum(noisy[200:500] >= BELOW_MPS) > 10
+    (a, b), end = standstill_intervals(t, noisy)
+    # (the first jitter samples above the threshold are moving as far as anyone can tell)
+    assert 200 <= a < 210 and b == 500 and end == (1800, 2000)
+
+
+def test_a_stop_found_from_gps_speed():
+    from modelgen.world.gps import EARTH_RADIUS_M, track
+    from modelgen.world.gps_speed import speed_from_positions
+    from modelgen.world.speed_profiles import drive_samples
+
+    rate = 100.0
+    t, v = drive_samples(SpeedProfile("stop", (0, 10, 20, 30, 40), (72, 72, CRAWL_KMH,
+                                                                     CRAWL_KMH, 72)), 800, rate)
+    d = np.concatenate([[0.0], np.cumsum(0.5 / rate * (v[1:] + v[:-1]))])
+    pos = track(d, (48.0, 11.0, 0.0))
+    rng = np.random.default_rng(4)
+    fix = np.arange(t.size) // 10 * 10  # 10 Hz, held
+    noise = rng.normal(0.0, 1.0, (2, t.size))[:, fix]  # 1 m per fix
+    lat = pos["lat_deg"][fix] + np.degrees(noise[0] / EARTH_RADIUS_M)
+    lon = pos["lon_deg"][fix] + np.degrees(noise[1] / (EARTH_RADIUS_M * np.cos(np.radians(48))))
+    speed, _, _ = speed_from_positions(t, lat, lon)
+    ((a, b),) = standstill_intervals(t, v)
+    ((a2, b2),) = standstill_intervals(t, speed)
+    # The smoothed speed (cut-off about 0.19 Hz) rounds the end of braking and the start of
+    # pulling away: the stop is found within 1 s of the truth at either end, never outside it.
+    assert a <= a2 < a + rate and b - rate < b2 <= b
 
 
 def _drive(where: str, sensors: str):

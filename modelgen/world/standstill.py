@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.ndimage import binary_closing
 
 from modelgen.errors import DataError, SpecError
 
@@ -38,7 +39,11 @@ MIN_S = 1.0
 
 def standstill_intervals(time_s: Array, speed_mps: Array, *, below_mps: float = BELOW_MPS,
                          min_s: float = MIN_S) -> list[tuple[int, int]]:
-    """Half-open sample ranges ``[first, end)`` where the speed stays below ``below_mps``.
+    """Half-open sample ranges ``[first, end)`` where the vehicle stands or crawls.
+
+    A sample counts when its speed is below ``below_mps``, or when it lies in a moment above
+    it shorter than ``min_s`` between two that are (a noisy speed at a standstill); runs of
+    such samples lasting ``min_s`` or longer are returned.
 
     Parameters
     ----------
@@ -61,7 +66,12 @@ def standstill_intervals(time_s: Array, speed_mps: Array, *, below_mps: float = 
     if t.size < 2:
         return []
     step = float(np.median(np.diff(t)))
-    slow = np.abs(v) < below_mps
+    # Moments above the threshold shorter than min_s inside a stop (a jittery wheel-speed
+    # signal, a speed made from GPS fixes) do not split it: the slow samples are closed over
+    # min_s (ends padded with their own values, so a stop at either end is kept whole).
+    window = max(int(round(min_s / step)), 1)
+    slow = np.pad(np.abs(v) < below_mps, window, mode="edge")
+    slow = binary_closing(slow, structure=np.ones(window, dtype=bool))[window:-window]
     edges = np.diff(np.concatenate([[0], slow.astype(np.int8), [0]]))
     firsts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     return [(int(a), int(b)) for a, b in zip(firsts, ends, strict=True)
