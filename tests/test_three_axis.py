@@ -104,6 +104,10 @@ def test_refusals():
     g[5, 1] = np.nan
     with pytest.raises(DataError, match="sample 5"):
         vertical_acceleration(g, meas.dt, meas.speed)
+    with pytest.raises(DataError, match="speed is not finite at sample 3"):
+        vertical_acceleration(f, meas.dt, np.where(np.arange(len(meas)) == 3, np.nan, 20.0))
+    with pytest.raises(DataError, match="one value per sample"):
+        vertical_acceleration(f, meas.dt, meas.speed[:10])
     with pytest.raises(DataError, match="at least 10 s"):
         vertical_acceleration(f[:1000], meas.dt, meas.speed[:1000])
 

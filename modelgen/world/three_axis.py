@@ -116,7 +116,14 @@ def vertical_acceleration(acc_xyz: Array, dt_s: float, speed_mps: Array | float,
     if not (dt_s > 0 and n * dt_s >= 10.0):
         raise DataError(f"three-axis columns {names}: {n * dt_s:.3g} s of data; the vertical "
                         "is found from gravity over at least 10 s")
-    v = np.broadcast_to(np.asarray(speed_mps, dtype=np.float64), (n,))
+    try:
+        v = np.broadcast_to(np.asarray(speed_mps, dtype=np.float64), (n,))
+    except ValueError:
+        raise DataError(f"three-axis columns {names}: the speed needs one value per sample "
+                        f"({n}) or one for the drive, got shape {np.shape(speed_mps)}") from None
+    if not np.all(np.isfinite(v)):
+        raise DataError(f"three-axis columns {names}: the speed is not finite at sample "
+                        f"{int(np.flatnonzero(~np.isfinite(v))[0])}")
     a_lon = np.gradient(v, dt_s)
     f_lp, a_lp = _lowpass(f, dt_s), _lowpass(a_lon, dt_s)
     # Effective independent samples of low-passed data: two per 1/LOWPASS_HZ.
