@@ -44,7 +44,7 @@ from __future__ import annotations
 import ast
 import operator
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +55,9 @@ from modelgen.errors import SpecError
 from modelgen.io.toml_file import read_toml
 from modelgen.model.vehicle import VehicleModel
 from modelgen.runtime.core import has_body_point, wheel_rows
+from modelgen.world.logger_map import CHANNEL_KEYS as LOGGER_KEYS
+from modelgen.world.logger_map import TABLES as LOGGER_TABLES
+from modelgen.world.logger_map import LoggerMap, parse_logger_map
 from modelgen.world.measurement import coordinate_channel, rate_channel
 
 Array = NDArray[np.float64]
@@ -68,7 +71,8 @@ DEFL_SIGMA = 5e-5
 LASER_SIGMA = 1e-4
 PREFILTERS = ("first-order", "butterworth")
 _ACC_SUFFIX = {"m": "mps2", "rad": "radps2"}
-_KEYS = ("name", "kind", "of", "at", "sigma", "quantum", "prefilter", "for_each")
+_KEYS = ("name", "kind", "of", "at", "sigma", "quantum", "prefilter", "for_each",
+         *LOGGER_KEYS)
 _OPERATORS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
               ast.Div: operator.truediv, ast.USub: operator.neg, ast.UAdd: operator.pos}
 Point = tuple[float | str, float | str]
@@ -224,8 +228,11 @@ def make_channel(model: VehicleModel, description: Mapping[str, Any], where: str
         raise SpecError(f"{where}: unknown key(s) {unknown}; valid: "
                         f"{', '.join(k for k in _KEYS if k != 'for_each')}")
     kind = ch.get("kind")
+    if kind == "acceleration3":  # a tilted three-axis unit: its vertical is an acceleration
+        kind = ch["kind"] = "acceleration"
     if kind not in KINDS:
-        raise SpecError(f"{where}: kind must be one of {', '.join(KINDS)}, got {kind!r}")
+        raise SpecError(f"{where}: kind must be one of {', '.join(KINDS)} or acceleration3, "
+                        f"got {kind!r}")
     at = ch.get("at")
     if kind == "deflection":
         of = ch.get("of")
@@ -297,6 +304,8 @@ class SensorSuite:
     channels: tuple[Channel, ...]
     description: str = ""
     source: str = ""
+    #: How the sensor file maps a logger's file (:mod:`modelgen.world.logger_map`), or None.
+    logger: LoggerMap | None = None
 
     def __iter__(self):  # type: ignore[no-untyped-def]
         return iter(self.channels)
@@ -326,14 +335,19 @@ def load_sensor_file(model: VehicleModel, path: str | Path) -> SensorSuite:
     """A sensor file (TOML, module doc) for a vehicle (SpecError naming the file and key)."""
     path = Path(path)
     data = read_toml(path, "sensor file")
-    unknown = sorted(set(data) - {"name", "description", "channel"})
+    valid = ("name", "description", "channel", *LOGGER_TABLES)
+    unknown = sorted(set(data) - set(valid))
     if unknown:
-        raise SpecError(f"{path}: unknown key(s) {unknown}; valid: name, description, channel")
+        raise SpecError(f"{path}: unknown key(s) {unknown}; valid: {', '.join(valid)}")
     tables = data.get("channel")
     if not isinstance(tables, list) or not all(isinstance(t, Mapping) for t in tables):
         raise SpecError(f"{path}: a sensor file lists its channels as [[channel]] tables")
-    return _suite_from_tables(model, str(data.get("name", path.stem)), tables, str(path),
-                              str(data.get("description", "")), str(path.resolve()))
+    tables = expand(model, tables, str(path))
+    suite = _suite_from_tables(model, str(data.get("name", path.stem)), tables, str(path),
+                               str(data.get("description", "")), str(path.resolve()))
+    units = dict(zip(model.coordinates, model.coordinate_units, strict=True))
+    logger = parse_logger_map(data, tables, suite.channels, units, str(path))
+    return replace(suite, logger=logger)
 
 
 def is_sensor_file(suite: str | Path) -> bool:

@@ -1,0 +1,197 @@
+"""A logger's CSV as it comes: any header text, chosen columns, empty cells, a cut-off end.
+
+``#`` lines (and blank lines) before the header carry metadata (``# key: value``) as in the
+modelgen format; the first other line is the header, its cells any text (quoted or not),
+separated by ``,`` (or ``;`` or a tab when the header holds no comma). Only the columns asked
+for are parsed (a logger writes many, some of them text); numbers by Arrow's reader (correctly
+rounded), an empty cell is a missing sample (NaN: a slower channel between its samples, or a
+gap). A text column (ISO 8601 time) is returned as strings.
+
+A file cut off mid-line (the last line has fewer fields than the header and no line end: the
+logger lost power or the copy stopped) loses that line: the reader drops it and reports its
+line number as ``truncated_line`` (the loader prints one ``warning:`` line); a short line
+anywhere else is an error naming it.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pa_csv
+
+from modelgen.errors import DataError
+
+
+@dataclass
+class RawColumns:
+    """Columns of a logger's file, as read (no units applied).
+
+    Attributes
+    ----------
+    header : list of str
+        Every header cell, in file order.
+    columns : dict of str to ndarray (n,)
+        float64 (NaN for an empty cell) or, for a text column, object strings.
+    metadata : dict of str to str
+    first_line : int
+        The 1-based line number of the first data row.
+    truncated_line : int or None
+        The number of a cut-off last line that was dropped.
+    """
+
+    header: list[str]
+    columns: dict[str, np.ndarray]
+    metadata: dict[str, str] = field(default_factory=dict)
+    first_line: int = 2
+    truncated_line: int | None = None
+
+
+def _delimiter(line: str) -> str:
+    if "," in line:
+        return ","
+    return next((d for d in (";", "\t") if d in line), ",")
+
+
+def _split(line: str, delimiter: str) -> list[str]:
+    return next(csv.reader([line], delimiter=delimiter))
+
+
+def missing_columns_error(where: str, missing: Sequence[str], header: Sequence[str],
+                          what: str = "the sensor file") -> DataError:
+    """The error for columns a mapping names that the file lacks (listing the file's)."""
+    return DataError(f"{where}no column {', '.join(repr(m) for m in missing)} (named by {what});"
+                     f" the file's columns: {', '.join(repr(h) for h in header)}")
+
+
+def read_logger_csv(path: str | os.PathLike[str], wanted: Sequence[str],
+                    text: Sequence[str] = ()) -> RawColumns:
+    """The ``wanted`` columns of a logger's CSV (module doc).
+
+    Parameters
+    ----------
+    path : path-like
+    wanted : sequence of str
+        Header texts to read (numbers).
+    text : sequence of str
+        Those of ``wanted`` to return as strings (ISO 8601 stamps).
+
+    Raises
+    ------
+    DataError
+        Not UTF-8, no header or no rows, a wanted column missing (listing the file's columns),
+        a row with another number of fields or a cell that is not a number (naming the line
+        and column).
+    """
+    from modelgen.io.csv import _text
+
+    where = f"{path}: "
+    content = _text(path, where)
+    lines = content.splitlines(keepends=True)
+    metadata: dict[str, str] = {}
+    i = 0
+    while i < len(lines) and (lines[i].startswith("#") or not lines[i].strip()):
+        key, colon, value = lines[i][1:].partition(":")
+        if lines[i].startswith("#") and colon and key.strip():
+            metadata[key.strip()] = value.strip()
+        i += 1
+    if i == len(lines):
+        raise DataError(f"{where}empty file: no header row and no data")
+    delimiter = _delimiter(lines[i])
+    header = [h.strip() for h in _split(lines[i].rstrip("\r\n"), delimiter)]
+    missing = [w for w in wanted if w not in header]
+    if missing:
+        raise missing_columns_error(where, missing, header)
+    twice = sorted({w for w in wanted if header.count(w) > 1})
+    if twice:
+        raise DataError(f"{where}the header names column(s) {twice} more than once; the "
+                        "sensor file cannot tell which is meant")
+    body = lines[i + 1:]
+    while body and not body[-1].strip():
+        body.pop()
+    first = i + 2
+    truncated = None
+    if body and not body[-1].endswith(("\n", "\r")):
+        if len(_split(body[-1], delimiter)) < len(header):
+            truncated = first + len(body) - 1
+            body.pop()
+    if not body:
+        raise DataError(f"{where}no data rows after the header (line {i + 1})")
+    # Unique names for Arrow (unwanted columns may repeat), the wanted ones under their own.
+    names = [h if h in wanted else f"\0{j}" for j, h in enumerate(header)]
+    kinds = {w: pa.string() if w in text else pa.float64() for w in wanted}
+    try:
+        table = pa_csv.read_csv(
+            pa.py_buffer("".join(body).encode("utf-8")),
+            read_options=pa_csv.ReadOptions(column_names=names),
+            parse_options=pa_csv.ParseOptions(delimiter=delimiter, ignore_empty_lines=False),
+            convert_options=pa_csv.ConvertOptions(
+                include_columns=list(dict.fromkeys(wanted)), column_types=kinds,
+                null_values=[""], strings_can_be_null=True))
+    except (pa.ArrowInvalid, pa.ArrowTypeError):
+        _locate(body, header, wanted, text, delimiter, first, where)
+        raise DataError(f"{where}could not parse the data rows") from None
+    columns = {}
+    for w in dict.fromkeys(wanted):
+        col = table.column(w)
+        if w in text:
+            columns[w] = np.asarray(col.to_pylist(), dtype=object)
+        else:
+            columns[w] = np.asarray(col.to_numpy(zero_copy_only=False), dtype=np.float64)
+    return RawColumns(header, columns, metadata, first, truncated)
+
+
+def _locate(body: Sequence[str], header: Sequence[str], wanted: Sequence[str],
+            text: Sequence[str], delimiter: str, first: int, where: str) -> None:
+    """Raise the DataError naming the first row Arrow refused and why."""
+    index = {w: header.index(w) for w in wanted if w not in text}
+    for k, row in enumerate(body):
+        line = first + k
+        if not row.strip():
+            raise DataError(f"{where}line {line} is empty; expected {len(header)} fields")
+        cells = _split(row.rstrip("\r\n"), delimiter)
+        if len(cells) != len(header):
+            raise DataError(f"{where}line {line} has {len(cells)} fields, the header has "
+                            f"{len(header)}")
+        for name, j in index.items():
+            cell = cells[j].strip()
+            if cell:
+                try:
+                    float(cell)
+                except ValueError:
+                    raise DataError(f"{where}line {line}, column {name!r}: {cell!r} is not a "
+                                    "number") from None
+
+
+def parse_iso8601(stamps: np.ndarray, first_line: int, where: str) -> tuple[np.ndarray, str]:
+    """ISO 8601 date-time texts (n,) as seconds from the first (float64) and the first stamp
+    (UTC when the texts carry a zone, else as written)."""
+    bad = [k for k, s in enumerate(stamps) if s is None]
+    if bad:
+        raise DataError(f"{where}line {first_line + bad[0]}: the time cell is empty")
+    arr = pa.array(list(stamps), type=pa.string())
+    try:
+        ts = arr.cast(pa.timestamp("ns", tz="UTC"))
+    except pa.ArrowInvalid:
+        try:
+            ts = arr.cast(pa.timestamp("ns"))
+        except pa.ArrowInvalid as exc:
+            for k, s in enumerate(stamps):
+                try:
+                    pa.array([s]).cast(pa.timestamp("ns"))
+                except pa.ArrowInvalid:
+                    try:
+                        pa.array([s]).cast(pa.timestamp("ns", tz="UTC"))
+                    except pa.ArrowInvalid:
+                        raise DataError(f"{where}line {first_line + k}: {s!r} is not an ISO "
+                                        "8601 date-time (e.g. 2026-05-01T10:00:00.125Z)"
+                                        ) from None
+            raise DataError(f"{where}the ISO 8601 stamps mix times with and without a zone "
+                            f"offset ({exc}); write them all in one form") from None
+    ns = np.asarray(ts.cast(pa.int64()).to_numpy(zero_copy_only=False), dtype=np.int64)
+    seconds = (ns - ns[0]).astype(np.float64) * 1e-9
+    return seconds, str(ts[0])

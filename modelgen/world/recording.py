@@ -1,0 +1,394 @@
+"""One loader for every command: a recording as its logger wrote it, described by a sensor file.
+
+:func:`load_recording` reads a modelgen-format measurement (``.csv``/``.mf4``) as
+:func:`~modelgen.world.measurement_files.load_measurement` does, or, when the sensor file maps a
+logger's file (:mod:`modelgen.world.logger_map`: ``[time]``, ``[speed]``, ``[position]``, a
+channel's ``column``/``columns``/``unit``/``scale``/``offset``/``gravity``), the logger's own
+CSV (any header text) or MDF4 (channels by name, any groups): time in s/ms/us/ns or ISO 8601,
+stamps within the tolerance taken as uniform, anything else resampled onto one uniform base
+(:mod:`modelgen.world.time_base`), units to SI, gravity removed, a three-axis unit's vertical
+found, the speed from its column, the file's ``speed_mps``/``distance_m``, the GPS positions or
+a constant, standstill cut out. What was done is the metadata's ``recording``.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from modelgen.errors import DataError
+from modelgen.io.metadata import decode_metadata
+from modelgen.world.logger_map import (
+    GRAVITY,
+    SPEED_UNITS,
+    TIME_UNITS,
+    ChannelMap,
+    LoggerMap,
+)
+from modelgen.world.measurement import Measurement
+from modelgen.world.time_base import unify
+
+log = logging.getLogger("modelgen")
+#: Columns of a modelgen-format file that are not sensor channels.
+TRAVEL = ("speed_mps", "distance_m")
+#: A reading whose median is within this share of 1 g still carries gravity.
+GRAVITY_BAND = 0.2
+
+
+def check_recording_path(path: str | os.PathLike[str]) -> Path:
+    """The path of a recording file, or the DataError for a folder or a missing file."""
+    path = Path(path)
+    if path.is_dir():
+        raise DataError(f"{path} is a folder, not a measurement file; to estimate every drive "
+                        f"in a folder run `modelgen batch {path}`")
+    if not path.is_file():
+        raise DataError(f"{path}: no such measurement file")
+    return path
+
+
+def load_recording(path: str | os.PathLike[str], *, vehicle: str | os.PathLike[str] | None = None,
+                   sensors: Any = None, speed_kmh: float | None = None) -> Measurement:
+    """Read a recording: a modelgen-format file or a logger's file mapped by a sensor file.
+
+    Parameters
+    ----------
+    path : path-like
+        ``.csv`` or ``.mf4``/``.mdf``.
+    vehicle : str or path, optional
+        Built-in vehicle or vehicle file; default the file's metadata (a logger's file has
+        none: then required).
+    sensors : str, path or SensorSuite, optional
+        Sensor file or suite describing the channels (``--sensors``); a file with a logger
+        mapping is read through it.
+    speed_kmh : float, optional
+        A constant speed (km/h, > 0) replacing any speed the file holds.
+
+    Returns
+    -------
+    Measurement
+        SI channels keyed by the channel names, ``time`` (N,) s uniform, ``speed`` (N,) m/s,
+        ``distance`` (N,) m; ``metadata['recording']`` says how it was read (logger files).
+
+    Raises
+    ------
+    DataError
+        One line naming the file and what is wrong in it (a folder: naming ``modelgen batch``;
+        a missing column: listing the file's columns; gravity left in a channel: naming the
+        key).
+    """
+    path = check_recording_path(path)
+    if sensors is None:
+        return _modelgen_file(path, vehicle, speed_kmh)
+    from modelgen.world.sensors import describe_channels, sensor_suite
+
+    model = _model(path, vehicle)
+    suite = sensor_suite(model, sensors)
+    if suite.logger is None or not suite.logger.explicit:
+        meas = _modelgen_file(path, vehicle or model.name, speed_kmh)
+        return describe_channels(meas, model, suite, str(path))
+    meas = read_logger_file(path, suite.logger, speed_kmh)
+    meas.vehicle = model.name
+    meta = meas.metadata
+    meta.setdefault("vehicle", model.name)
+    for key, value in model.identity().items():
+        meta.setdefault(key, value)
+    stated = meta.get("noise_sigma")
+    sigmas = dict(stated) if isinstance(stated, Mapping) else {}
+    sigmas.update({c.name: c.sigma for c in suite})
+    meta.update(channels=suite.descriptions(), sensors=suite.source or suite.name,
+                noise_sigma=sigmas)
+    meas.sensors = suite.name
+    return meas
+
+
+def _model(path: Path, vehicle: str | os.PathLike[str] | None) -> Any:
+    from modelgen.model.vehicle import load_model
+
+    if vehicle is None:
+        meta = decode_metadata(_peek_metadata(path))
+        vehicle = meta.get("vehicle_file") if meta.get("vehicle_file") not in (None, "builtin") \
+            else meta.get("vehicle")
+        if not vehicle:
+            raise DataError(f"{path}: no vehicle in the file's metadata; pass --vehicle")
+    return load_model(Path(vehicle) if str(vehicle).endswith(".py") else str(vehicle))
+
+
+def _peek_metadata(path: Path) -> dict[str, str]:
+    """The ``# key: value`` lines before a CSV's header, or an MDF4 header's properties."""
+    if path.suffix.lower() != ".csv":
+        from modelgen.world.logger_mdf import mdf_metadata
+
+        return mdf_metadata(path)
+    out: dict[str, str] = {}
+    with path.open(encoding="utf-8", errors="replace") as fh:
+        for line in fh:
+            if line.strip() and not line.startswith("#"):
+                break
+            key, colon, value = line[1:].partition(":")
+            if colon and key.strip():
+                out[key.strip()] = value.strip()
+    return out
+
+
+def _modelgen_file(path: Path, vehicle: Any, speed_kmh: float | None) -> Measurement:
+    """A modelgen-format file; rounded or jittered stamps within the tolerance are accepted
+    (read again through the default mapping: time_s, SI columns by their suffix)."""
+    from modelgen.world.measurement_files import load_measurement
+
+    try:
+        return load_measurement(path, None if vehicle is None else str(vehicle),
+                                speed_kmh=speed_kmh)
+    except DataError as exc:
+        if "not uniformly sampled" not in str(exc):
+            raise
+    from modelgen.io.csv import split_unit
+
+    header = list(_peek_columns(path))
+    channels = []
+    for name in header:
+        try:
+            split_unit(name)
+        except DataError:
+            continue
+        if name not in (*TRAVEL, "time_s") and not name.startswith("true_road_"):
+            channels.append(ChannelMap(name, (name,), ""))
+    meas = read_logger_file(path, LoggerMap(channels=tuple(channels)), speed_kmh)
+    if vehicle is not None:
+        meas.vehicle = str(vehicle)
+    return meas
+
+
+def _peek_columns(path: Path) -> list[str]:
+    if path.suffix.lower() != ".csv":
+        from modelgen.world.logger_mdf import mdf_channel_names
+
+        return mdf_channel_names(path)
+    with path.open(encoding="utf-8", errors="replace") as fh:
+        for line in fh:
+            if line.strip() and not line.startswith("#"):
+                return [c.strip() for c in line.split(",")]
+    return []
+
+
+def _time_seconds(raw: np.ndarray, lmap: LoggerMap, first_line: int, where: str
+                  ) -> tuple[np.ndarray, str | None]:
+    """The time column in s (and the first stamp as text for ISO 8601), checked."""
+    if lmap.time_unit == "iso8601":
+        from modelgen.io.logger_csv import parse_iso8601
+
+        return parse_iso8601(raw, first_line, where)
+    t = np.asarray(raw, dtype=np.float64) * TIME_UNITS[lmap.time_unit]
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        raise DataError(f"{where}line {first_line + int(bad[0])}: the time column "
+                        f"{lmap.time_column!r} is empty or not finite")
+    return t, None
+
+
+def _check_increasing(t: np.ndarray, lmap: LoggerMap, first_line: int, where: str) -> None:
+    back = np.flatnonzero(np.diff(t) <= 0)
+    if back.size:
+        k = int(back[0]) + 1
+        raise DataError(f"{where}time is not strictly increasing at line {first_line + k} "
+                        f"(column {lmap.time_column!r}); sort the rows by time and remove "
+                        "duplicate samples")
+
+
+def _series(path: Path, lmap: LoggerMap, where: str
+            ) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], dict[str, Any], list[str]]:
+    """Every column the mapping reads as (stamps s, values) series, the file's metadata and
+    the file's column names."""
+    optional = [] if lmap.speed_column else list(TRAVEL)
+    if path.suffix.lower() == ".csv":
+        from modelgen.io.logger_csv import read_logger_csv
+
+        if lmap.time_column == "master":
+            raise DataError(f"{where}[time] column = \"master\" is an MDF4 group's time base; "
+                            "a CSV names its time column's header text")
+        header = _peek_columns(path)
+        wanted = lmap.columns() + [c for c in optional if c in header]
+        text = [lmap.time_column] if lmap.time_unit == "iso8601" else []
+        raw = read_logger_csv(path, wanted, text)
+        meta: dict[str, Any] = dict(raw.metadata)
+        t, start = _time_seconds(raw.columns[lmap.time_column], lmap, raw.first_line, where)
+        _check_increasing(t, lmap, raw.first_line, where)
+        series = {c: (t, raw.columns[c]) for c in wanted if c != lmap.time_column}
+        if raw.truncated_line is not None:
+            meta["truncated_line"] = raw.truncated_line
+            log.warning("warning: %s: line %d is cut off mid-line (truncated); dropped it",
+                        path, raw.truncated_line)
+        if start:
+            meta["start_time"] = start
+        return series, meta, raw.header
+    from modelgen.world.logger_mdf import read_logger_mdf
+
+    series, meta, names = read_logger_mdf(path, lmap, optional, TIME_UNITS[lmap.time_unit])
+    for name, (t, _) in series.items():
+        back = np.flatnonzero(np.diff(t) <= 0)
+        if back.size:
+            raise DataError(f"{where}channel {name!r}: time is not strictly increasing at "
+                            f"sample {int(back[0]) + 1}")
+    return series, meta, names
+
+
+def read_logger_file(path: str | os.PathLike[str], lmap: LoggerMap,
+                     speed_kmh: float | None = None) -> Measurement:
+    """A logger's file through a mapping (module doc); vehicle and channel descriptions are
+    the caller's (:func:`load_recording`).
+
+    Returns
+    -------
+    Measurement
+        ``vehicle`` from the file's metadata (else ``""``), ``metadata['recording']``.
+    """
+    path = Path(path)
+    where = f"{path}: "
+    series, file_meta, _ = _series(path, lmap, where)
+    tb = unify(series, lmap.tolerance_s, where)
+    record: dict[str, Any] = {
+        "file": str(path), "time": {"column": lmap.time_column, "unit": lmap.time_unit},
+        **{k: v for k, v in file_meta.items() if k in ("truncated_line", "start_time")}}
+    record["time"].update({k: tb.record[k] for k in ("jitter_max_s", "jitter_rms_s",
+                                                     "tolerance_s", "uniform")})
+    record["rate_hz"] = tb.record["rate_hz"]
+    if tb.record["resampled"]:
+        record["resampling"] = tb.record["resampled"]
+    speed, distance, record["speed_source"], extra = _travel(tb, lmap, speed_kmh, where)
+    record.update(extra)
+    channels: dict[str, np.ndarray] = {}
+    gravity_removed: list[str] = []
+    three: dict[str, Any] = {}
+    for ch in lmap.channels:
+        if ch.three_axis:
+            channels[ch.name], three[ch.name] = _three_axis(tb, ch, speed, where)
+            continue
+        x = ch.to_si(tb.values[ch.columns[0]])
+        if ch.acceleration:
+            x = _gravity(x, ch, where)
+            if ch.gravity == "included":
+                gravity_removed.append(ch.name)
+        channels[ch.name] = x
+    if gravity_removed:
+        record["gravity_removed"] = gravity_removed
+    if three:
+        record["three_axis"] = three
+    meta = {k: v for k, v in decode_metadata({k: str(v) for k, v in file_meta.items()
+                                              if k not in record}).items()}
+    meta.update(source=str(path), recording=record, mapping=lmap.description())
+    if speed_kmh is not None:
+        meta.update(speed_kmh=float(speed_kmh), speed_source="constant")
+    meas = Measurement(str(meta.get("vehicle", "")), str(meta.get("sensors", "file")), tb.time,
+                       distance, speed, channels, None, meta)
+    try:
+        meas.validate(gaps=True)
+    except DataError as exc:
+        raise DataError(f"{where}{exc}") from None
+    if record["speed_source"] != "constant":
+        meas = _standstill(meas, record, where)
+    return meas
+
+
+def _gravity(x: np.ndarray, ch: ChannelMap, where: str) -> np.ndarray:
+    """Gravity removed from an acceleration (SI), or the refusal of a reading that still holds
+    it (module doc, schema)."""
+    median = float(np.nanmedian(x))
+    near = abs(abs(median) - GRAVITY) <= GRAVITY_BAND * GRAVITY
+    column = ch.columns[0]
+    if ch.gravity == "removed" and near:
+        fix = ('gravity = "included"' if median > 0 else
+               'scale = -1 and gravity = "included" (the sensor is mounted upside down)')
+        raise DataError(f"{where}column {column!r} (channel {ch.name}) reads "
+                        f"{median / GRAVITY:+.3f} g at its median: gravity is still in it; "
+                        f"set {fix} in its [[channel]]")
+    if ch.gravity == "included":
+        if abs(median + GRAVITY) <= GRAVITY_BAND * GRAVITY:
+            raise DataError(f"{where}column {column!r} (channel {ch.name}) reads -1 g at its "
+                            "median: the sensor is mounted upside down; set scale = -1 in its "
+                            "[[channel]]")
+        x = x - GRAVITY
+    return x
+
+
+def _three_axis(tb: Any, ch: ChannelMap, speed: np.ndarray, where: str
+                ) -> tuple[np.ndarray, dict[str, Any]]:
+    """The vertical of a tilted three-axis unit (gravity removed) and the rotation found."""
+    from modelgen.world.three_axis import vertical_acceleration
+
+    xyz = np.column_stack([ch.to_si(tb.values[c]) for c in ch.columns])
+    dt = float(tb.time[1] - tb.time[0])
+    try:
+        vertical, info = vertical_acceleration(xyz, dt, speed)
+    except DataError as exc:
+        raise DataError(f"{where}channel {ch.name} (columns {list(ch.columns)}): {exc}"
+                        ) from None
+    return np.asarray(vertical, dtype=np.float64), dict(info)
+
+
+def _travel(tb: Any, lmap: LoggerMap, speed_kmh: float | None, where: str
+            ) -> tuple[np.ndarray, np.ndarray, str, dict[str, Any]]:
+    """Speed (N,) m/s, distance (N,) m, the source and what the source records."""
+    from modelgen.world.measurement_files import _distance
+
+    t = tb.time
+    if speed_kmh is not None:
+        if not (isinstance(speed_kmh, int | float) and np.isfinite(speed_kmh) and speed_kmh > 0):
+            raise DataError(f"{where}--speed must be > 0 km/h, got {speed_kmh!r}")
+        v = np.full(t.size, speed_kmh / 3.6)
+        return v, (t - t[0]) * (speed_kmh / 3.6), "constant", {}
+    if lmap.speed_column:
+        v = tb.values[lmap.speed_column] * SPEED_UNITS[lmap.speed_unit]
+        return _finite_speed(v, lmap.speed_column, where), _distance(t, v, None), "column", {}
+    if "speed_mps" in tb.values:
+        v = _finite_speed(tb.values["speed_mps"], "speed_mps", where)
+        d = tb.values.get("distance_m")
+        return v, _distance(t, v, None) if d is None else d, "column", {}
+    if "distance_m" in tb.values:
+        d = tb.values["distance_m"]
+        return np.gradient(d, t), d, "column", {}
+    if lmap.lat_column:
+        from modelgen.world.gps_speed import speed_from_positions
+
+        lat, lon = (_fixes(tb, c) for c in (lmap.lat_column, lmap.lon_column))
+        v, d, info = speed_from_positions(t, lat, lon)
+        return np.asarray(v, dtype=np.float64), np.asarray(d, dtype=np.float64), "gps", \
+            {"gps": dict(info)}
+    raise DataError(f"{where}no speed: the sensor file names no [speed] column (nor "
+                    "[position] lat/lon) and the file has no speed_mps/distance_m; add one, or "
+                    "state a constant speed (--speed KMH)")
+
+
+def _fixes(tb: Any, column: str) -> np.ndarray:
+    """A position column on the base (degrees; linearly interpolated between its fixes)."""
+    return np.asarray(tb.values[column], dtype=np.float64)
+
+
+def _finite_speed(v: np.ndarray, column: str, where: str) -> np.ndarray:
+    bad = np.flatnonzero(~np.isfinite(v))
+    if bad.size:
+        raise DataError(f"{where}the speed column {column!r} has no value at sample "
+                        f"{int(bad[0])}; fill it or state a constant speed (--speed KMH)")
+    return v
+
+
+def _standstill(meas: Measurement, record: dict[str, Any], where: str) -> Measurement:
+    """Standstill stretches as gaps (:mod:`modelgen.world.standstill`), recorded."""
+    from importlib.util import find_spec
+
+    if find_spec("modelgen.world.standstill") is None:
+        if float(np.min(meas.speed)) < 0.5:
+            raise DataError(f"{where}the vehicle stands still (speed below 0.5 m/s from "
+                            f"{float(meas.time[int(np.argmin(meas.speed))]):g} s); cut the "
+                            "standstill out of the file")
+        return meas
+    from modelgen.world.standstill import mark_standstill
+
+    meas, stood = mark_standstill(meas)
+    if stood:
+        record["standstill"] = stood
+    meas.metadata["recording"] = record
+    return meas
