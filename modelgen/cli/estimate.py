@@ -85,16 +85,14 @@ def run(args: argparse.Namespace) -> int:
     from modelgen.estimation.inputs import recorded_parameters, recorded_vehicle
     from modelgen.estimation.observer import Observer
     from modelgen.io.atomic import check_writable
-    from modelgen.world.measurement_files import load_measurement
-    from modelgen.world.sensors import describe_channels
+    from modelgen.world.recording import load_recording
 
     check_writable(args.out, args.force)
     where = str(args.measurement)
-    meas = load_measurement(args.measurement, args.vehicle, speed_kmh=args.speed)
+    meas = load_recording(args.measurement, vehicle=args.vehicle, sensors=args.sensors,
+                          speed_kmh=args.speed)
     model = recorded_vehicle(meas.metadata, where, args.vehicle)
     meas.vehicle = model.name
-    if args.sensors:
-        meas = describe_channels(meas, model, args.sensors, where)
     params = recorded_parameters(meas.metadata, model, where, args.params)
     identified = None
     if args.self_identify:
@@ -128,6 +126,8 @@ def run(args: argparse.Namespace) -> int:
         raise DataError(f"{where}: {exc}") from None
     if identified is not None:
         est.metadata["self_identified"] = identified
+    if "recording" in meas.metadata:  # how a logger's file was read (time base, units, speed)
+        est.metadata["recording"] = meas.metadata["recording"]
     if args.score:
         est.metadata["sensor_gap"] = _score(est, meas, params, where, label).as_dict()
     save_estimate(args.out, est, model.coordinate_units, force=args.force,

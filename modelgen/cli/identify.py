@@ -66,10 +66,11 @@ def run(args: argparse.Namespace) -> int:
     from modelgen.identification.identify import identify_drives
     from modelgen.identification.parameter_file import write_parameter_toml
     from modelgen.io.atomic import check_writable
-    from modelgen.world.measurement_files import load_measurement
+    from modelgen.world.recording import load_recording
 
     check_writable(args.out, args.force)
-    drives = [load_measurement(p) for p in args.measurements]
+    drives = [load_recording(p, vehicle=args.vehicle, sensors=getattr(args, "sensors", None),
+                             speed_kmh=getattr(args, "speed", None)) for p in args.measurements]
     model = recorded_vehicle(drives[0].metadata, str(args.measurements[0]), args.vehicle)
     for path, m in zip(args.measurements, drives, strict=True):
         if m.vehicle != model.name:

@@ -48,7 +48,8 @@ def run(args: argparse.Namespace) -> int:
     gaps = {}
     label = f"{est.method}-{est.scheme}"
     if args.measurement:
-        meas, truth_u = _recording(args.measurement, args.estimate, est, meas)
+        meas, truth_u = _recording(args.measurement, args.estimate, est, meas,
+                                   getattr(args, "sensors", None), getattr(args, "speed", None))
     elif isinstance(est.metadata.get("sensor_gap"), dict):  # `modelgen estimate --score`
         gaps[label] = SensorGap.from_dict(est.metadata["sensor_gap"])
     if args.reference:
@@ -64,16 +65,24 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _recording(path: Path, estimate_path: Path, est: object, meas: object
+def _recording(path: Path, estimate_path: Path, est: object, meas: object,
+               sensors: object = None, speed_kmh: float | None = None
                ) -> tuple[object, np.ndarray | None]:
     """The measurement file on the estimate's time base, with the estimate's parameters, and
-    its true road (None for a recording)."""
+    its true road (None for a recording). A logger's file is read through the sensor file
+    the estimate names (or ``sensors``)."""
     from dataclasses import replace
 
     from modelgen.errors import DataError
-    from modelgen.world.measurement_files import load_measurement, true_road
+    from modelgen.world.measurement_files import true_road
+    from modelgen.world.recording import load_recording
 
-    rec = load_measurement(path, est.vehicle)  # type: ignore[attr-defined]
+    named = est.metadata.get("sensors")  # type: ignore[attr-defined]
+    if sensors is None and isinstance(named, str) and named.endswith(".toml") and \
+            Path(named).is_file():
+        sensors = named
+    rec = load_recording(path, vehicle=est.vehicle,  # type: ignore[attr-defined]
+                         sensors=sensors, speed_kmh=speed_kmh)
     time = meas.time  # type: ignore[attr-defined]
     if len(rec) != time.size or not np.allclose(rec.time, time, rtol=0, atol=1e-9 * max(
             1.0, float(np.abs(time).max()))):
@@ -83,7 +92,10 @@ def _recording(path: Path, estimate_path: Path, est: object, meas: object
     keys = ("params", "params_file", "param_values")
     meta = {**rec.metadata, **{k: v for k, v in est.metadata.items()  # type: ignore[attr-defined]
                                if k in keys}}
-    road = true_road(path, est.inputs)  # type: ignore[attr-defined]
+    try:
+        road = true_road(path, est.inputs)  # type: ignore[attr-defined]
+    except DataError:  # a logger's file (its own header): no truth to read
+        road = None
     return replace(rec, metadata=meta), road
 
 

@@ -135,9 +135,27 @@ def run(args: argparse.Namespace) -> int:
         meas.metadata["gps_start"] = ",".join(f"{v:g}" for v in start)
     if road is not None:
         meas.metadata["road_file"] = str(args.road)
-    save_measurement(args.out, meas, force=args.force)
+    logger = _logger_map(sc)
+    if logger is not None:  # the sensor file maps a logger's file: write it in that layout
+        from modelgen.world.logger_files import save_logger_file
+
+        save_logger_file(args.out, meas, logger, force=args.force)
+    else:
+        save_measurement(args.out, meas, force=args.force)
     log.info("wrote %s (%d samples, channels %s)", args.out, len(meas), ", ".join(meas.channels))
     return 0
+
+
+def _logger_map(sc: object) -> object:
+    """The logger mapping of the scenario's sensor file, or None (modelgen's own layout)."""
+    from modelgen.model.vehicle import load_model
+    from modelgen.world.sensors import is_sensor_file, sensor_suite
+
+    sensors = sc.sensors  # type: ignore[attr-defined]
+    if not isinstance(sensors, str | Path) or not is_sensor_file(sensors):
+        return None
+    logger = sensor_suite(load_model(sc.vehicle), sensors).logger  # type: ignore[attr-defined]
+    return logger if logger is not None and logger.explicit else None
 
 
 def _road(path: Path, sc: object) -> object:
