@@ -1,0 +1,431 @@
+"""Logger files as they come: the sensor file's mapping, time bases, units, refusals.
+
+The references are a simulated drive's SI channels (the truth of what a logger file written in
+another layout must load back to), analytic signals (a sine, a speed ramp and its integral) and
+the estimate of the same drive's modelgen-format file.
+"""
+
+from __future__ import annotations
+
+import logging
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from modelgen.cli import main
+from modelgen.errors import DataError, SpecError
+from modelgen.io.mdf import write_mdf_groups
+from modelgen.model.vehicle import load_model
+from modelgen.world.logger_files import save_logger_file
+from modelgen.world.logger_map import GRAVITY
+from modelgen.world.recording import load_recording
+from modelgen.world.scenarios import Scenario, simulate_drive
+from modelgen.world.sensors import sensor_suite
+
+#: Every channel unit of the schema on one half_tractor (two displacements, the roll angle,
+#: their rates, accelerations with and without gravity).
+TRACTOR_CHANNELS = """
+[[channel]]
+kind = "displacement"
+of = "z_l"
+column = "Wheel L [mm]"
+unit = "mm"
+[[channel]]
+kind = "displacement"
+of = "z_r"
+column = "Wheel R"
+unit = "m"
+scale = 0.5
+offset = 0.01
+[[channel]]
+kind = "rate"
+of = "z"
+column = "Heave rate"
+unit = "mm/s"
+[[channel]]
+kind = "rate"
+of = "z_l"
+column = "Wheel L rate"
+unit = "m/s"
+[[channel]]
+kind = "displacement"
+of = "theta"
+column = "Roll [deg]"
+unit = "deg"
+[[channel]]
+kind = "displacement"
+of = "theta"
+name = "theta_again_rad"
+column = "Roll [rad]"
+unit = "rad"
+[[channel]]
+kind = "rate"
+of = "theta"
+column = "Roll rate"
+unit = "deg/s"
+[[channel]]
+kind = "rate"
+of = "theta"
+name = "theta_rate_again_radps"
+column = "Roll rate [rad/s]"
+unit = "rad/s"
+[[channel]]
+kind = "acceleration"
+at = "left"
+column = "AccZ L"
+unit = "g"
+gravity = "included"
+[[channel]]
+kind = "acceleration"
+at = "right"
+column = "AccZ R"
+unit = "m/s^2"
+"""
+TIME_UNITS = ("s", "ms", "us", "ns", "iso8601")
+SPEED_UNITS = ("m/s", "km/h", "mph")
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(textwrap.dedent(text).lstrip(), encoding="utf-8")
+    return path
+
+
+def _sensor_file(path: Path, time_unit: str = "s", speed_unit: str = "km/h",
+                 channels: str = TRACTOR_CHANNELS, time_column: str = "Time") -> Path:
+    return _write(path, f"""
+        name = "test-logger"
+        [time]
+        column = "{time_column}"
+        unit = "{time_unit}"
+        [speed]
+        column = "Vehicle speed"
+        unit = "{speed_unit}"
+        """ + channels)
+
+
+@pytest.fixture(scope="module")
+def tractor(tmp_path_factory):
+    """A noise-free 20 s half_tractor drive measured by every unit's channel (SI)."""
+    d = tmp_path_factory.mktemp("tractor")
+    toml = _sensor_file(d / "s.toml")
+    sc = Scenario("t", "half_tractor", "tractor", 36.0, 500.0, 200.0, "C", seed=3,
+                  sensors=toml, noise=0.0)
+    return simulate_drive(sc), load_model("half_tractor")
+
+
+@pytest.mark.parametrize("time_unit", TIME_UNITS)
+@pytest.mark.parametrize("speed_unit", SPEED_UNITS)
+def test_every_unit_loads_back_to_the_si_drive(tractor, tmp_path, time_unit, speed_unit):
+    """A drive written in a logger's layout (any time and speed unit, every channel unit,
+    scale/offset, gravity included) loads back to its SI channels within the conversions'
+    rounding (a few ulp of the signal; time within 1 ns for ISO 8601's nanoseconds)."""
+    meas, model = tractor
+    toml = _sensor_file(tmp_path / "s.toml", time_unit, speed_unit)
+    lmap = sensor_suite(model, toml).logger
+    path = save_logger_file(tmp_path / "log.csv", meas, lmap)
+    back = load_recording(path, sensors=toml)
+    assert back.vehicle == "half_tractor"
+    np.testing.assert_allclose(back.time, meas.time, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(back.speed, meas.speed, rtol=1e-14)
+    np.testing.assert_allclose(back.distance, meas.distance, rtol=1e-9, atol=1e-9)
+    assert set(back.channels) == set(meas.channels)
+    for name, si in meas.channels.items():
+        scale = float(np.max(np.abs(si)))
+        np.testing.assert_allclose(back.channels[name], si, rtol=0, atol=1e-12 * scale + 1e-15,
+                                   err_msg=name)
+    rec = back.metadata["recording"]
+    assert rec["time"]["unit"] == time_unit and rec["time"]["uniform"]
+    assert rec["speed_source"] == "column"
+    assert rec["gravity_removed"] == ["acc_body_left_mps2"]
+
+
+def test_mdf4_logger_layout_loads_back(tractor, tmp_path):
+    meas, model = tractor
+    toml = _sensor_file(tmp_path / "s.toml", "ms", "mph")
+    path = save_logger_file(tmp_path / "log.mf4", meas, sensor_suite(model, toml).logger)
+    back = load_recording(path, sensors=toml)
+    for name, si in meas.channels.items():
+        np.testing.assert_allclose(back.channels[name], si, rtol=0,
+                                   atol=1e-12 * float(np.max(np.abs(si))), err_msg=name)
+    np.testing.assert_allclose(back.speed, meas.speed, rtol=1e-14)
+
+
+QC_CHANNEL = """
+[[channel]]
+kind = "acceleration"
+at = "wheel"
+column = "Acc"
+unit = "m/s^2"
+"""
+
+
+def _qc_file(tmp_path: Path, time_text: list[str], acc: np.ndarray, time_unit: str = "s",
+             extra: str = "", speed: list[str] | None = None) -> tuple[Path, Path]:
+    toml = _write(tmp_path / "qc.toml", f"""
+        [time]
+        column = "t"
+        unit = "{time_unit}"
+        """ + extra + (QC_CHANNEL if speed is None else
+                       '[speed]\ncolumn = "v"\nunit = "m/s"\n' + QC_CHANNEL))
+    rows = ["t,Acc" + (",v" if speed is not None else "")]
+    for k, (t, a) in enumerate(zip(time_text, acc, strict=True)):
+        rows.append(f"{t},{float(a)!r}" + (f",{speed[k]}" if speed is not None else ""))
+    data = tmp_path / "qc.csv"
+    data.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    return data, toml
+
+
+def test_iso8601_stamps_with_zone_are_seconds_from_the_first(tmp_path):
+    t = np.arange(200) / 100.0
+    stamps = [f"2026-05-01T10:00:{s:09.6f}Z" for s in t]
+    stamps[100:] = [f"2026-05-01T12:00:{s:09.6f}+02:00" for s in t[100:]]  # the same instant
+    data, toml = _qc_file(tmp_path, stamps, np.sin(t), "iso8601")
+    meas = load_recording(data, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    np.testing.assert_allclose(meas.time, t, rtol=0, atol=1e-9)
+    assert meas.metadata["recording"]["start_time"].startswith("2026-05-01 10:00:00")
+
+
+def test_microsecond_rounded_stamps_of_a_1652_hz_logger_are_uniform(tmp_path):
+    """The issue's logger: steps of 0.000605 and 0.000606 s; accepted as the uniform grid
+    whose step is the least-squares one (1/1652 s to 1e-9), jitter recorded (<= 0.5 us)."""
+    k = np.arange(3304)
+    stamps = [f"{x:.6f}" for x in k / 1652.0]
+    assert {"0.000605", "0.001211"} <= set(stamps[:3])
+    acc = np.sin(2 * np.pi * 3.0 * k / 1652.0)
+    data, toml = _qc_file(tmp_path, stamps, acc)
+    meas = load_recording(data, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    assert abs(meas.dt * 1652.0 - 1.0) < 1e-9
+    rec = meas.metadata["recording"]
+    assert rec["time"]["uniform"] and "resampling" not in rec
+    assert 0.3e-6 < rec["time"]["jitter_max_s"] <= 0.5e-6 + 1e-12
+    np.testing.assert_array_equal(meas.channels["acc_body_wheel_mps2"], acc)
+
+
+def test_jitter_above_the_tolerance_is_resampled_and_recorded(tmp_path):
+    """+-20 % jitter on 500 Hz stamps: linear interpolation onto the median-step grid; a 2 Hz
+    sine comes back within linear interpolation's bound (w dt)^2 / 8 of its amplitude."""
+    rng = np.random.default_rng(5)
+    dt = 0.002
+    t = np.arange(2000) * dt + rng.uniform(-0.2, 0.2, 2000) * dt
+    w = 2 * np.pi * 2.0
+    data, toml = _qc_file(tmp_path, [repr(float(x)) for x in t], np.sin(w * t))
+    meas = load_recording(data, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    rec = meas.metadata["recording"]
+    assert not rec["time"]["uniform"] and rec["time"]["jitter_max_s"] > rec["time"]["tolerance_s"]
+    assert "jitter" in rec["resampling"]["Acc"]["method"]
+    assert abs(meas.dt / dt - 1) < 0.01
+    bound = (w * 1.4 * dt) ** 2 / 8 + 1e-12  # the longest source step is 1.4 dt
+    assert np.max(np.abs(meas.channels["acc_body_wheel_mps2"] - np.sin(w * meas.time))) < bound
+
+
+def test_the_tolerance_is_the_sensor_files(tmp_path):
+    """Stamps alternating 4 us apart at 1 kHz lie +-2 us off the fitted grid: above the
+    default 1.5 us, within a stated 3 us."""
+    t = np.arange(1000) * 1e-3 + np.tile([0.0, 4e-6], 500)
+    text = [repr(float(x)) for x in t]
+    data, toml = _qc_file(tmp_path, text, np.cos(t))
+    assert not load_recording(data, vehicle="quarter_car", sensors=toml, speed_kmh=36.0
+                              ).metadata["recording"]["time"]["uniform"]
+    data, toml = _qc_file(tmp_path, text, np.cos(t), extra="tolerance_s = 3e-6\n")
+    meas = load_recording(data, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    assert meas.metadata["recording"]["time"]["uniform"]
+    k = np.arange(1000)
+    grid = np.polyval(np.polyfit(k, t, 1), k)  # the least-squares line, by numpy
+    np.testing.assert_allclose(meas.time, grid, rtol=0, atol=1e-12)
+
+
+def test_a_10_hz_speed_beside_1_khz_channels(tmp_path):
+    """Empty cells between the speed's samples: the speed is interpolated (a ramp, exactly),
+    the distance is its integral (analytic), the 1 kHz channel is kept as it is."""
+    t = np.arange(5001) * 1e-3
+    v = 10.0 + 0.5 * t
+    speed = [repr(float(x)) if k % 100 == 0 else "" for k, x in enumerate(v)]
+    acc = np.sin(2 * np.pi * t)
+    data, toml = _qc_file(tmp_path, [repr(float(x)) for x in t], acc, speed=speed)
+    meas = load_recording(data, vehicle="quarter_car", sensors=toml)
+    np.testing.assert_allclose(meas.speed, v, rtol=1e-12)
+    np.testing.assert_allclose(meas.distance, 10.0 * t + 0.25 * t ** 2, rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(meas.channels["acc_body_wheel_mps2"], acc)
+    rec = meas.metadata["recording"]
+    assert rec["time"]["uniform"] and abs(rec["rate_hz"] - 1000.0) < 1e-6
+    assert abs(rec["resampling"]["v"]["source_rate_hz"] - 10.0) < 1e-6
+
+
+def test_mdf4_with_two_groups(tmp_path):
+    """A 1 kHz group and a 10 Hz group (the master time bases): one 1 kHz base."""
+    t = np.arange(3001) * 1e-3
+    ts = np.arange(31) * 0.1
+    path = write_mdf_groups(tmp_path / "two.mf4", [
+        (t, {"AccZ": np.sin(2 * np.pi * t) / GRAVITY}), (ts, {"VehSpd": 36.0 + 3.6 * ts})])
+    toml = _write(tmp_path / "m.toml", """
+        [time]
+        column = "master"
+        [speed]
+        column = "VehSpd"
+        unit = "km/h"
+        [[channel]]
+        kind = "acceleration"
+        at = "wheel"
+        column = "AccZ"
+        unit = "g"
+        """)
+    meas = load_recording(path, vehicle="quarter_car", sensors=toml)
+    np.testing.assert_allclose(meas.time, t, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(meas.channels["acc_body_wheel_mps2"], np.sin(2 * np.pi * t),
+                               rtol=0, atol=1e-14)
+    np.testing.assert_allclose(meas.speed, 10.0 + t, rtol=1e-12)
+    assert "VehSpd" in meas.metadata["recording"]["resampling"]
+
+
+def test_a_gap_stays_a_gap(tmp_path):
+    """Empty cells of a fast channel and missing rows are NaN (bridged by the estimators),
+    never a straight line."""
+    t = np.arange(1000) * 2e-3
+    acc = [repr(float(np.sin(x))) for x in t]
+    acc[100:150] = [""] * 50
+    rows = ["t,Acc"] + [f"{repr(float(x))},{a}" for x, a in zip(t, acc, strict=True)]
+    del rows[601:701]  # lost rows: 0.2 s without a stamp
+    _write(tmp_path / "qc.toml", '[time]\ncolumn = "t"\n' + QC_CHANNEL)
+    (tmp_path / "g.csv").write_text("\n".join(rows) + "\n", encoding="utf-8")
+    meas = load_recording(tmp_path / "g.csv", vehicle="quarter_car",
+                          sensors=tmp_path / "qc.toml", speed_kmh=36.0)
+    x = meas.channels["acc_body_wheel_mps2"]
+    assert meas.time.size == 1000
+    assert np.isnan(x[100:150]).all() and np.isnan(x[601:700]).all()
+    ok = ~np.isnan(x)
+    np.testing.assert_allclose(x[ok], np.sin(meas.time[ok]), rtol=0, atol=1e-12)
+
+
+# ------------------------------------------------------------------ refusals, one line each
+def _one_line_error(exc: pytest.ExceptionInfo) -> str:
+    text = str(exc.value)
+    assert "\n" not in text
+    return text
+
+
+def test_a_missing_column_lists_the_files_columns(tmp_path):
+    data, _ = _qc_file(tmp_path, ["0", "0.001"], np.zeros(2))
+    toml = _write(tmp_path / "bad.toml", '[time]\ncolumn = "t"\n' + QC_CHANNEL.replace(
+        '"Acc"', '"AccZ FL"'))
+    with pytest.raises(DataError) as exc:
+        load_recording(data, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    text = _one_line_error(exc)
+    assert "'AccZ FL'" in text and "'t', 'Acc'" in text
+
+
+def test_gravity_left_in_a_channel_is_refused_naming_the_key(tmp_path):
+    t = np.arange(100) * 1e-3
+    data, toml = _qc_file(tmp_path, [repr(float(x)) for x in t], GRAVITY + 0.1 * np.sin(t))
+    with pytest.raises(DataError) as exc:
+        load_recording(data, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    assert 'gravity = "included"' in _one_line_error(exc)
+    data, toml = _qc_file(tmp_path, [repr(float(x)) for x in t], -GRAVITY + 0.1 * np.sin(t))
+    with pytest.raises(DataError) as exc:
+        load_recording(data, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    assert "scale = -1" in _one_line_error(exc)
+
+
+def test_a_truncated_last_line_is_dropped_with_a_warning(tmp_path, caplog):
+    t = np.arange(50) * 1e-3
+    data, toml = _qc_file(tmp_path, [repr(float(x)) for x in t], np.sin(t))
+    data.write_text(data.read_text() + "0.05", encoding="utf-8")  # cut after the time cell
+    with caplog.at_level(logging.WARNING, logger="modelgen"):
+        meas = load_recording(data, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    assert meas.time.size == 50 and meas.metadata["recording"]["truncated_line"] == 52
+    assert any("line 52" in r.getMessage() and "truncated" in r.getMessage()
+               for r in caplog.records)
+
+
+def test_a_short_line_inside_the_file_names_its_line(tmp_path):
+    t = np.arange(50) * 1e-3
+    data, toml = _qc_file(tmp_path, [repr(float(x)) for x in t], np.sin(t))
+    lines = data.read_text().splitlines()
+    lines[10] = lines[10].split(",")[0]
+    data.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    with pytest.raises(DataError) as exc:
+        load_recording(data, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    assert "line 11 has 1 fields" in _one_line_error(exc)
+
+
+def test_a_folder_names_modelgen_batch(tmp_path, capsys):
+    with pytest.raises(DataError) as exc:
+        load_recording(tmp_path)
+    assert "modelgen batch" in _one_line_error(exc)
+    code = main(["estimate", str(tmp_path), "--vehicle", "quarter_car",
+                 "--out", str(tmp_path / "e.csv")])
+    err = capsys.readouterr().err.strip()
+    assert code == 1 and "\n" not in err and "is a folder" in err and "modelgen batch" in err
+    assert not (tmp_path / "e.csv").exists()
+
+
+def test_bad_mapping_keys_are_spec_errors(tmp_path):
+    model = load_model("quarter_car")
+    for body, match in ((QC_CHANNEL.replace('"m/s^2"', '"mm"'), "valid: m/s\\^2, g"),
+                        ('[time]\nunit = "min"\n' + QC_CHANNEL, "iso8601"),
+                        ('[speed]\ncolumn = "v"\nunit = "knots"\n' + QC_CHANNEL, "mph"),
+                        (QC_CHANNEL + 'gravity = "maybe"\n', "removed, included")):
+        toml = _write(tmp_path / "s.toml", body)
+        with pytest.raises(SpecError, match=match):
+            sensor_suite(model, toml)
+
+
+# ------------------------------------------------------------------ the command line
+QC_LOGGER = """
+name = "qc-logger"
+[time]
+column = "Time [ms]"
+unit = "ms"
+[speed]
+column = "VehSpd"
+unit = "km/h"
+[[channel]]
+kind = "displacement"
+of = "z_u"
+column = "Wheel height"
+unit = "mm"
+[[channel]]
+kind = "displacement"
+of = "z_s"
+column = "Body height"
+unit = "mm"
+[[channel]]
+kind = "acceleration"
+at = "wheel"
+column = "AccZ body"
+unit = "g"
+gravity = "included"
+"""
+
+
+def test_check_and_estimate_on_a_logger_file_equal_the_modelgen_file(tmp_path, capsys):
+    """`simulate --sensors LOGGER.toml` writes the logger's layout; `check` takes the logger
+    sensor file with the plain one's verdict; `estimate` on the logger file gives the modelgen
+    file's estimate of the same drive to the unit conversion's rounding."""
+    from modelgen.estimation.estimate_files import load_estimate
+
+    logger = _write(tmp_path / "logger.toml", QC_LOGGER)
+    plain = _write(tmp_path / "plain.toml", "\n".join(
+        line for line in QC_LOGGER.splitlines()
+        if not line.startswith(("column", "unit", "gravity", "[time]", "[speed]"))))
+    common = ["simulate", "--vehicle", "quarter_car", "--speed", "36", "--length", "200",
+              "--rate", "500", "--seed", "4"]
+    assert main([*common, "--sensors", str(logger), "--out", str(tmp_path / "log.csv")]) == 0
+    assert main([*common, "--sensors", str(plain), "--out", str(tmp_path / "si.csv")]) == 0
+    header = (tmp_path / "log.csv").read_text().split("\n# ")[-1].splitlines()[1]
+    assert header.startswith("Time [ms],VehSpd,Wheel height,Body height,AccZ body")
+    capsys.readouterr()
+    verdicts = []
+    for toml in (logger, plain):
+        assert main(["check", "quarter_car", "--sensors", str(toml), "--json"]) == 0
+        verdicts.append(capsys.readouterr().out)
+    assert verdicts[0] == verdicts[1]
+    for name, toml in (("log", logger), ("si", plain)):
+        assert main(["estimate", str(tmp_path / f"{name}.csv"), "--sensors", str(toml),
+                     "--out", str(tmp_path / f"e_{name}.csv")]) == 0
+    a, _ = load_estimate(tmp_path / "e_log.csv")
+    b, _ = load_estimate(tmp_path / "e_si.csv")
+    assert np.max(np.abs(b.u)) > 1e-3
+    np.testing.assert_allclose(a.u, b.u, rtol=0, atol=1e-9)
+    assert a.metadata["recording"]["speed_source"] == "column"
