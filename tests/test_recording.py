@@ -429,3 +429,77 @@ def test_check_and_estimate_on_a_logger_file_equal_the_modelgen_file(tmp_path, c
     assert np.max(np.abs(b.u)) > 1e-3
     np.testing.assert_allclose(a.u, b.u, rtol=0, atol=1e-9)
     assert a.metadata["recording"]["speed_source"] == "column"
+
+
+# ------------------------------------------------------------------ GPS speed, a tilted unit
+def test_gps_positions_give_the_speed_when_no_speed_column(tmp_path):
+    """10 Hz fixes (empty cells between) of a 10 m/s drive beside 500 Hz channels: the speed
+    comes from the positions (speed_source gps) within 1 % of the truth away from the ends."""
+    from modelgen.world.gps import track
+
+    t = np.arange(15000) * 2e-3
+    pos = track(10.0 * t, (48.0, 11.0, 30.0))
+    lat, lon = pos["lat_deg"], pos["lon_deg"]
+    rows = ["t,Acc,Lat,Lon"]
+    for k in range(t.size):
+        fix = f",{float(lat[k])!r},{float(lon[k])!r}" if k % 50 == 0 else ",,"
+        rows.append(f"{float(t[k])!r},{float(np.sin(t[k]))!r}{fix}")
+    (tmp_path / "g.csv").write_text("\n".join(rows) + "\n", encoding="utf-8")
+    toml = _write(tmp_path / "g.toml", '[time]\ncolumn = "t"\n[position]\nlat = "Lat"\n'
+                  'lon = "Lon"\n' + QC_CHANNEL)
+    meas = load_recording(tmp_path / "g.csv", vehicle="quarter_car", sensors=toml)
+    rec = meas.metadata["recording"]
+    assert rec["speed_source"] == "gps" and abs(rec["gps"]["fix_rate_hz"] - 10.0) < 1e-6
+    inner = slice(2500, 12500)
+    np.testing.assert_allclose(meas.speed[inner], 10.0, rtol=0.01)
+    np.testing.assert_allclose(meas.distance[-1], 10.0 * t[-1], rtol=0.01)
+
+
+def _rotation(roll_deg: float, pitch_deg: float) -> np.ndarray:
+    r, p = np.radians([roll_deg, pitch_deg])
+    rx = np.array([[1, 0, 0], [0, np.cos(r), -np.sin(r)], [0, np.sin(r), np.cos(r)]])
+    ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
+    return ry @ rx
+
+
+def test_a_tilted_three_axis_unit_gives_the_vertical(tmp_path):
+    """A unit tilted 8 deg in roll and 5 deg in pitch, in g, gravity in its reading: the
+    loaded channel is the body's vertical acceleration within 1 % of its RMS, the rotation
+    recorded (tilt within 0.5 deg of the 9.4 deg truth)."""
+    toml = _write(tmp_path / "a3.toml", """
+        [time]
+        column = "Time"
+        unit = "ms"
+        [speed]
+        column = "v"
+        unit = "km/h"
+        [[channel]]
+        kind = "acceleration3"
+        at = "wheel"
+        columns = ["Ax", "Ay", "Az"]
+        unit = "g"
+        """)
+    sc = Scenario("a3", "quarter_car", "passenger", 36.0, 500.0, 200.0, "C", seed=2,
+                  sensors=toml, noise=0.0)
+    meas = simulate_drive(sc)
+    path = save_logger_file(tmp_path / "a3.csv", meas,
+                            sensor_suite(load_model("quarter_car"), toml).logger)
+    text = path.read_text().splitlines()
+    start = next(i for i, line in enumerate(text) if line.startswith("Time,"))
+    header = text[start].split(",")
+    cols = [header.index(c) for c in ("Ax", "Ay", "Az")]
+    R = _rotation(8.0, 5.0)
+    for i in range(start + 1, len(text)):
+        cells = text[i].split(",")
+        f = R.T @ np.array([float(cells[j]) for j in cols])  # the unit's axes
+        for j, v in zip(cols, f, strict=True):
+            cells[j] = repr(float(v))
+        text[i] = ",".join(cells)
+    path.write_text("\n".join(text) + "\n", encoding="utf-8")
+    back = load_recording(path, sensors=toml)
+    truth = meas.channels["acc_body_wheel_mps2"]
+    err = back.channels["acc_body_wheel_mps2"] - truth
+    assert np.sqrt(np.mean(err ** 2)) < 0.01 * np.sqrt(np.mean(truth ** 2))
+    info = back.metadata["recording"]["three_axis"]["acc_body_wheel_mps2"]
+    tilt = np.degrees(np.arccos(R[2, 2]))
+    assert abs(info["tilt_deg"] - tilt) < 0.5

@@ -249,7 +249,8 @@ def read_logger_file(path: str | os.PathLike[str], lmap: LoggerMap,
     path = Path(path)
     where = f"{path}: "
     series, file_meta, _ = _series(path, lmap, where)
-    tb = unify(series, lmap.tolerance_s, where)
+    tb = unify(series, lmap.tolerance_s, where,
+               sparse=[c for c in (lmap.lat_column, lmap.lon_column) if c])
     record: dict[str, Any] = {
         "file": str(path), "time": {"column": lmap.time_column, "unit": lmap.time_unit},
         **{k: v for k, v in file_meta.items() if k in ("truncated_line", "start_time")}}
@@ -322,10 +323,9 @@ def _three_axis(tb: Any, ch: ChannelMap, speed: np.ndarray, where: str
     xyz = np.column_stack([ch.to_si(tb.values[c]) for c in ch.columns])
     dt = float(tb.time[1] - tb.time[0])
     try:
-        vertical, info = vertical_acceleration(xyz, dt, speed)
+        vertical, info = vertical_acceleration(xyz, dt, speed, columns=ch.columns)
     except DataError as exc:
-        raise DataError(f"{where}channel {ch.name} (columns {list(ch.columns)}): {exc}"
-                        ) from None
+        raise DataError(f"{where}channel {ch.name}: {exc}") from None
     return np.asarray(vertical, dtype=np.float64), dict(info)
 
 
@@ -353,18 +353,17 @@ def _travel(tb: Any, lmap: LoggerMap, speed_kmh: float | None, where: str
     if lmap.lat_column:
         from modelgen.world.gps_speed import speed_from_positions
 
-        lat, lon = (_fixes(tb, c) for c in (lmap.lat_column, lmap.lon_column))
-        v, d, info = speed_from_positions(t, lat, lon)
+        try:
+            v, d, info = speed_from_positions(t, tb.values[lmap.lat_column],
+                                              tb.values[lmap.lon_column],
+                                              columns=(lmap.lat_column, lmap.lon_column))
+        except DataError as exc:
+            raise DataError(f"{where}{exc}") from None
         return np.asarray(v, dtype=np.float64), np.asarray(d, dtype=np.float64), "gps", \
             {"gps": dict(info)}
     raise DataError(f"{where}no speed: the sensor file names no [speed] column (nor "
                     "[position] lat/lon) and the file has no speed_mps/distance_m; add one, or "
                     "state a constant speed (--speed KMH)")
-
-
-def _fixes(tb: Any, column: str) -> np.ndarray:
-    """A position column on the base (degrees; linearly interpolated between its fixes)."""
-    return np.asarray(tb.values[column], dtype=np.float64)
 
 
 def _finite_speed(v: np.ndarray, column: str, where: str) -> np.ndarray:

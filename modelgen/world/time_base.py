@@ -13,14 +13,15 @@ fastest series (those whose median step is within 1.5x the smallest) define the 
   interpolated onto it; grid samples inside a source step longer than twice the base step
   are NaN (a gap the estimators bridge), never a straight line across.
 
-A slower series (a 10 Hz CAN speed, a GPS fix, a slow MDF4 group) is linearly interpolated
-onto the base from its own samples (empty cells dropped), holding its end values beyond its
-first and last sample. The method and rates go to the measurement's metadata (``recording``).
+A slower series (a 10 Hz CAN speed, a slow MDF4 group) is linearly interpolated onto the base
+from its own samples (empty cells dropped), holding its end values beyond its first and last
+sample; GPS fixes are placed at their nearest base sample, NaN between. The method and rates
+go to the measurement's metadata (``recording``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -94,7 +95,7 @@ def _interp(grid: np.ndarray, t: np.ndarray, x: np.ndarray, dt: float, gaps: boo
 
 
 def unify(series: Mapping[str, Series], tolerance_s: float | None = None,
-          where: str = "") -> TimeBase:
+          where: str = "", sparse: Collection[str] = ()) -> TimeBase:
     """Every series on one uniform time base (module doc).
 
     Parameters
@@ -106,6 +107,10 @@ def unify(series: Mapping[str, Series], tolerance_s: float | None = None,
         :func:`default_tolerance`).
     where : str
         For messages.
+    sparse : collection of str
+        Slow series placed at their nearest base sample, NaN between (GPS fixes, which
+        :func:`~modelgen.world.gps_speed.speed_from_positions` smooths itself), rather than
+        interpolated.
     """
     from modelgen.errors import DataError
 
@@ -147,6 +152,14 @@ def unify(series: Mapping[str, Series], tolerance_s: float | None = None,
                             "source_rate_hz": 1.0 / steps[n]}
     for n, (t, x) in series.items():
         if n in values:
+            continue
+        if n in sparse:
+            keep = ~np.isnan(x)
+            at = np.clip(np.round((t[keep] - grid[0]) / dt).astype(np.int64), 0, grid.size - 1)
+            values[n] = np.full(grid.size, np.nan)
+            values[n][at] = x[keep]
+            resampled[n] = {"method": "each sample at its nearest base sample, NaN between",
+                            "source_rate_hz": 1.0 / steps[n]}
             continue
         values[n] = _interp(grid, t, x, dt, gaps=False)
         resampled[n] = {"method": "linear interpolation between its samples, end values held",
