@@ -77,10 +77,10 @@ def _recording(path: Path, estimate_path: Path, est: object, meas: object,
     from modelgen.world.measurement_files import true_road
     from modelgen.world.recording import load_recording
 
-    named = est.metadata.get("sensors")  # type: ignore[attr-defined]
-    if sensors is None and isinstance(named, str) and named.endswith(".toml") and \
-            Path(named).is_file():
-        sensors = named
+    recorded = est.metadata.get("recording")  # type: ignore[attr-defined]
+    named = recorded.get("sensor_file") if isinstance(recorded, dict) else None
+    if sensors is None and isinstance(named, str) and Path(named).is_file():
+        sensors = named  # a logger's file: read it through the sensor file that mapped it
     rec = load_recording(path, vehicle=est.vehicle,  # type: ignore[attr-defined]
                          sensors=sensors, speed_kmh=speed_kmh)
     time = meas.time  # type: ignore[attr-defined]

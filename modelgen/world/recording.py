@@ -103,6 +103,7 @@ def load_recording(path: str | os.PathLike[str], *, vehicle: str | os.PathLike[s
     meta.update(channels=suite.descriptions(), sensors=suite.source or suite.name,
                 noise_sigma=sigmas)
     meas.sensors = suite.name
+    meta["recording"]["sensor_file"] = suite.source  # how to read the file again (report)
     return meas
 
 
