@@ -503,3 +503,20 @@ def test_a_tilted_three_axis_unit_gives_the_vertical(tmp_path):
     info = back.metadata["recording"]["three_axis"]["acc_body_wheel_mps2"]
     tilt = np.degrees(np.arccos(R[2, 2]))
     assert abs(info["tilt_deg"] - tilt) < 0.5
+
+
+def test_a_standstill_is_cut_out_not_fatal(tmp_path):
+    """A 10 Hz speed that stops for 3 s: those samples become gaps in the channel (recorded),
+    the rest of the channel is as written."""
+    t = np.arange(6000) * 2e-3
+    v = np.where((t > 4.0) & (t < 7.0), 0.0, 10.0)
+    speed = [repr(float(x)) if k % 50 == 0 else "" for k, x in enumerate(v)]
+    acc = np.sin(5 * t)
+    data, toml = _qc_file(tmp_path, [repr(float(x)) for x in t], acc, speed=speed)
+    meas = load_recording(data, vehicle="quarter_car", sensors=toml)
+    (stop,) = meas.metadata["recording"]["standstill"]["intervals"]
+    x = meas.channels["acc_body_wheel_mps2"]
+    assert 3.8 < stop["start_s"] < 4.2 and 6.8 < stop["end_s"] < 7.2
+    cut = np.isnan(x)
+    np.testing.assert_array_equal(np.flatnonzero(cut), np.arange(stop["first"], stop["end"]))
+    np.testing.assert_array_equal(x[~cut], acc[~cut])

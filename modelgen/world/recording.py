@@ -377,18 +377,13 @@ def _finite_speed(v: np.ndarray, column: str, where: str) -> np.ndarray:
 
 def _standstill(meas: Measurement, record: dict[str, Any], where: str) -> Measurement:
     """Standstill stretches as gaps (:mod:`modelgen.world.standstill`), recorded."""
-    from importlib.util import find_spec
-
-    if find_spec("modelgen.world.standstill") is None:
-        if float(np.min(meas.speed)) < 0.5:
-            raise DataError(f"{where}the vehicle stands still (speed below 0.5 m/s from "
-                            f"{float(meas.time[int(np.argmin(meas.speed))]):g} s); cut the "
-                            "standstill out of the file")
-        return meas
     from modelgen.world.standstill import mark_standstill
 
-    meas, stood = mark_standstill(meas)
-    if stood:
+    try:
+        meas, stood = mark_standstill(meas)
+    except DataError as exc:
+        raise DataError(f"{where}{exc}") from None
+    if stood.get("intervals"):
         record["standstill"] = stood
     meas.metadata["recording"] = record
     return meas
