@@ -520,3 +520,24 @@ def test_a_standstill_is_cut_out_not_fatal(tmp_path):
     cut = np.isnan(x)
     np.testing.assert_array_equal(np.flatnonzero(cut), np.arange(stop["first"], stop["end"]))
     np.testing.assert_array_equal(x[~cut], acc[~cut])
+
+
+def test_a_modelgen_file_with_rounded_stamps_is_accepted(tmp_path):
+    """The modelgen format with microsecond-rounded time_s (refused by the strict reader):
+    read through the default mapping onto the least-squares grid, channels as written."""
+    from modelgen.io.csv import write_measurement_csv
+    from modelgen.world.measurement_files import load_measurement
+
+    k = np.arange(2000)
+    t = np.round(k / 1652.0, 6)
+    acc = np.cos(2 * np.pi * 4.0 * k / 1652.0)
+    path = write_measurement_csv(tmp_path / "m.csv", t, {
+        "acc_body_wheel_mps2": acc, "speed_mps": np.full(k.size, 10.0)},
+        {"vehicle": "quarter_car"})
+    with pytest.raises(DataError, match="not uniformly sampled"):
+        load_measurement(path)
+    meas = load_recording(path)
+    assert meas.vehicle == "quarter_car" and abs(meas.dt * 1652.0 - 1.0) < 1e-9
+    np.testing.assert_array_equal(meas.channels["acc_body_wheel_mps2"], acc)
+    np.testing.assert_allclose(meas.distance, 10.0 * (meas.time - meas.time[0]), rtol=1e-12)
+    assert meas.metadata["recording"]["time"]["uniform"]

@@ -49,7 +49,8 @@ class ChannelMap:
     columns : tuple of str
         The file's column (one; three for ``acceleration3``: x, y, z of the unit).
     unit : str
-        A key of :data:`UNITS` (the SI unit of the channel when the table gives none).
+        A key of :data:`UNITS` (the SI unit of the channel when the table gives none; ``""``:
+        the values are SI as written, a modelgen-format column).
     scale, offset : float
         ``value_in_unit = raw * scale + offset``.
     gravity : str
@@ -74,13 +75,18 @@ class ChannelMap:
         """Whether the channel is a translational acceleration (gravity applies)."""
         return self.si_unit == "m/s^2"
 
+    @property
+    def factor(self) -> float:
+        """The SI value of one unit."""
+        return UNITS[self.unit][0] if self.unit else 1.0
+
     def to_si(self, raw: np.ndarray) -> np.ndarray:
         """Raw values (any shape) in SI, gravity not yet removed."""
-        return (raw * self.scale + self.offset) * UNITS[self.unit][0]
+        return (raw * self.scale + self.offset) * self.factor
 
     def from_si(self, si: np.ndarray) -> np.ndarray:
         """The inverse of :meth:`to_si`: SI values as the logger writes them."""
-        return (si / UNITS[self.unit][0] - self.offset) / self.scale
+        return (si / self.factor - self.offset) / self.scale
 
 
 @dataclass(frozen=True)
