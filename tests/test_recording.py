@@ -541,3 +541,13 @@ def test_a_modelgen_file_with_rounded_stamps_is_accepted(tmp_path):
     np.testing.assert_array_equal(meas.channels["acc_body_wheel_mps2"], acc)
     np.testing.assert_allclose(meas.distance, 10.0 * (meas.time - meas.time[0]), rtol=1e-12)
     assert meas.metadata["recording"]["time"]["uniform"]
+
+
+def test_simulate_refuses_position_columns_without_a_gps_track(tmp_path, capsys, caplog):
+    toml = _write(tmp_path / "g.toml", '[position]\nlat = "Lat"\nlon = "Lon"\n' + QC_CHANNEL)
+    with caplog.at_level(logging.INFO, logger="modelgen"):
+        code = main(["simulate", "--vehicle", "quarter_car", "--length", "50", "--sensors",
+                     str(toml), "--out", str(tmp_path / "g.csv")])
+    err = capsys.readouterr().err.strip()
+    assert code == 1 and "--gps" in err and "\n" not in err
+    assert not caplog.records and not (tmp_path / "g.csv").exists()  # no progress line first

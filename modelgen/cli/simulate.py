@@ -124,6 +124,10 @@ def run(args: argparse.Namespace) -> int:
     sc = replace(sc, **changes, **_world_changes(args))
     load_model(sc.vehicle).load_parameters(sc.params)  # a bad --params fails before any output
     road = _road(args.road, sc) if args.road else None
+    logger = _logger_map(sc)  # a bad sensor file fails before any output, too
+    if logger is not None and logger.lat_column and not args.gps:  # type: ignore[attr-defined]
+        raise SpecError("the sensor file maps [position] columns: give the drive a GPS track "
+                        "(--gps LAT,LON)")
     log.info("simulating %s: %s, %.1f km/h, %.0f m at %.0f Hz", sc.name, sc.vehicle,
              sc.speed_kmh, sc.length_m, sc.rate_hz)
     meas = simulate_drive(sc, road=road)
@@ -135,7 +139,6 @@ def run(args: argparse.Namespace) -> int:
         meas.metadata["gps_start"] = ",".join(f"{v:g}" for v in start)
     if road is not None:
         meas.metadata["road_file"] = str(args.road)
-    logger = _logger_map(sc)
     if logger is not None:  # the sensor file maps a logger's file: write it in that layout
         from modelgen.world.logger_files import save_logger_file
 

@@ -3,12 +3,13 @@
 The sensor file's mapping (:mod:`modelgen.world.logger_map`) decides the file: its time column
 and unit (ISO 8601 stamps from ``start_time``), its ``[speed]`` column and unit (else
 ``speed_mps`` and ``distance_m``), its ``[position]`` columns (the measurement's ``lat_deg``
-and ``lon_deg``), every channel under its column in its unit, raw = (value_in_unit - offset) /
-scale, with +1 g added where ``gravity = "included"``. A three-axis unit is written untilted:
-x the longitudinal acceleration (the speed's derivative), y zero, z the vertical plus 1 g. The
-true road (``true_road_<input>_m``, SI) follows, so anyone can score an estimate; a gap (NaN)
-is an empty cell. The measurement's metadata are ``# key: value`` lines before the header
-(a CSV) or the header's properties (MDF4), so the file names its vehicle.
+and ``lon_deg`` as 10 Hz fixes, empty cells between), every channel under its column in its
+unit, raw = (value_in_unit - offset) / scale, with +1 g added where ``gravity = "included"``.
+A three-axis unit is written untilted: x the longitudinal acceleration (the speed's
+derivative), y zero, z the vertical plus 1 g. The true road (``true_road_<input>_m``, SI)
+follows, so anyone can score an estimate; a gap (NaN) is an empty cell. The measurement's
+metadata are ``# key: value`` lines before the header (a CSV) or the header's properties
+(MDF4), so the file names its vehicle.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ from modelgen.world.logger_map import GRAVITY, SPEED_UNITS, TIME_UNITS, LoggerMa
 from modelgen.world.measurement import Measurement
 
 DEFAULT_START = "2026-01-01T00:00:00"
+#: The rate (Hz) of the GPS fixes written for ``[position]`` (a receiver's 1-10 Hz).
+GPS_RATE_HZ = 10.0
 
 
 def logger_columns(meas: Measurement, lmap: LoggerMap, start_time: str = DEFAULT_START
@@ -55,8 +58,11 @@ def logger_columns(meas: Measurement, lmap: LoggerMap, start_time: str = DEFAULT
         if not {"lat_deg", "lon_deg"} <= set(meas.channels):
             raise SpecError("the sensor file maps [position] columns, but the drive has no GPS "
                             "track (simulate with --gps LAT,LON)")
-        out[lmap.lat_column], out[lmap.lon_column] = (meas.channels["lat_deg"],
-                                                      meas.channels["lon_deg"])
+        every = max(1, int(round(1.0 / (GPS_RATE_HZ * meas.dt))))
+        for col, name in ((lmap.lat_column, "lat_deg"), (lmap.lon_column, "lon_deg")):
+            fixes = np.full(t.size, np.nan)  # a receiver's fixes, empty cells between
+            fixes[::every] = meas.channels[name][::every]
+            out[col] = fixes
     for ch in lmap.channels:
         si = meas.channel(ch.name)
         if ch.three_axis:
