@@ -551,3 +551,16 @@ def test_simulate_refuses_position_columns_without_a_gps_track(tmp_path, capsys,
     err = capsys.readouterr().err.strip()
     assert code == 1 and "--gps" in err and "\n" not in err
     assert not caplog.records and not (tmp_path / "g.csv").exists()  # no progress line first
+
+
+def test_the_true_road_of_a_logger_layout_lines_up(tractor, tmp_path):
+    """`report --measurement LOGGER.csv` scores against the truth the logger layout carries,
+    on the loaded time base: the simulator's road, as written."""
+    from modelgen.world.recording import recorded_true_road
+
+    meas, model = tractor
+    toml = _sensor_file(tmp_path / "s.toml", "us", "mph")
+    path = save_logger_file(tmp_path / "log.csv", meas, sensor_suite(model, toml).logger)
+    road = recorded_true_road(path, model.inputs, sensors=toml)
+    np.testing.assert_array_equal(road, meas.truth.u)
+    assert recorded_true_road(path, model.inputs) is None  # without its sensor file: unknown

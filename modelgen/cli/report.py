@@ -74,8 +74,7 @@ def _recording(path: Path, estimate_path: Path, est: object, meas: object,
     from dataclasses import replace
 
     from modelgen.errors import DataError
-    from modelgen.world.measurement_files import true_road
-    from modelgen.world.recording import load_recording
+    from modelgen.world.recording import load_recording, recorded_true_road
 
     recorded = est.metadata.get("recording")  # type: ignore[attr-defined]
     named = recorded.get("sensor_file") if isinstance(recorded, dict) else None
@@ -92,10 +91,8 @@ def _recording(path: Path, estimate_path: Path, est: object, meas: object,
     keys = ("params", "params_file", "param_values")
     meta = {**rec.metadata, **{k: v for k, v in est.metadata.items()  # type: ignore[attr-defined]
                                if k in keys}}
-    try:
-        road = true_road(path, est.inputs)  # type: ignore[attr-defined]
-    except DataError:  # a logger's file (its own header): no truth to read
-        road = None
+    road = recorded_true_road(path, est.inputs, vehicle=est.vehicle,  # type: ignore
+                              sensors=sensors)
     return replace(rec, metadata=meta), road
 
 

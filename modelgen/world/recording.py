@@ -387,3 +387,33 @@ def _standstill(meas: Measurement, record: dict[str, Any], where: str) -> Measur
         record["standstill"] = stood
     meas.metadata["recording"] = record
     return meas
+
+
+def recorded_true_road(path: str | os.PathLike[str], inputs: tuple[str, ...], *,
+                       vehicle: str | os.PathLike[str] | None = None, sensors: Any = None
+                       ) -> np.ndarray | None:
+    """The ``true_road_<input>_m`` columns (N, n_u) of a simulated file on its recording's
+    time base (as :func:`load_recording` reads it), or None when the file has none.
+
+    A logger's layout (``modelgen simulate --sensors LOGGER.toml``) is read through its sensor
+    file, so the truth lines up sample for sample with the loaded channels.
+    """
+    from dataclasses import replace
+
+    from modelgen.world.measurement_files import true_road
+
+    path = check_recording_path(path)
+    try:
+        return true_road(path, inputs)
+    except DataError:
+        if sensors is None:
+            return None
+    from modelgen.world.sensors import sensor_suite
+
+    lmap = sensor_suite(_model(path, vehicle), sensors).logger
+    names = [f"true_road_{name}_m" for name in inputs]
+    if lmap is None or not set(names) <= set(_peek_columns(path)):
+        return None
+    truth = replace(lmap, channels=tuple(ChannelMap(n, (n,), "") for n in names))
+    meas = read_logger_file(path, truth)
+    return np.column_stack([meas.channels[n] for n in names])
