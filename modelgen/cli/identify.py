@@ -69,7 +69,8 @@ def run(args: argparse.Namespace) -> int:
     from modelgen.world.recording import load_recording
 
     check_writable(args.out, args.force)
-    drives = [load_recording(p, vehicle=args.vehicle, sensors=getattr(args, "sensors", None),
+    sensors = getattr(args, "sensors", None)  # a logger's file needs its sensor file
+    drives = [load_recording(p, vehicle=args.vehicle if sensors else None, sensors=sensors,
                              speed_kmh=getattr(args, "speed", None)) for p in args.measurements]
     model = recorded_vehicle(drives[0].metadata, str(args.measurements[0]), args.vehicle)
     for path, m in zip(args.measurements, drives, strict=True):
