@@ -564,3 +564,29 @@ def test_the_true_road_of_a_logger_layout_lines_up(tractor, tmp_path):
     road = recorded_true_road(path, model.inputs, sensors=toml)
     np.testing.assert_array_equal(road, meas.truth.u)
     assert recorded_true_road(path, model.inputs) is None  # without its sensor file: unknown
+
+
+def test_akf_rts_on_an_accelerometer_in_g_with_gravity_equals_the_si_file(tmp_path):
+    """The accelerometer-only estimator on a body accelerometer written in g with gravity in
+    it: the same road as from the SI file of the same drive (to the conversion's rounding)."""
+    channel = '[[channel]]\nkind = "acceleration"\nat = "wheel"\n'
+    logger = _write(tmp_path / "acc.toml", '[time]\ncolumn = "Time [us]"\nunit = "us"\n'
+                    '[speed]\ncolumn = "VehSpd"\nunit = "mph"\n' + channel
+                    + 'column = "AccZ"\nunit = "g"\ngravity = "included"\n')
+    plain = _write(tmp_path / "plain.toml", channel)
+    common = ["simulate", "--vehicle", "quarter_car", "--speed", "36", "--length", "120",
+              "--rate", "500", "--seed", "6"]
+    for name, toml in (("log", logger), ("si", plain)):
+        assert main([*common, "--sensors", str(toml), "--out", str(tmp_path / f"{name}.csv")]
+                    ) == 0
+        assert main(["estimate", str(tmp_path / f"{name}.csv"), "--sensors", str(toml),
+                     "--estimator", "akf-rts", "--out", str(tmp_path / f"e_{name}.csv")]) == 0
+    a, b = (_road_column(tmp_path / f"e_{name}.csv") for name in ("log", "si"))
+    assert a.shape == b.shape and np.max(np.abs(b)) > 1e-2
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+
+
+def _road_column(path: Path) -> np.ndarray:
+    lines = [line for line in path.read_text().splitlines() if not line.startswith("#")]
+    j = lines[0].split(",").index("road_wheel_m")
+    return np.array([float(line.split(",")[j]) for line in lines[1:]])

@@ -90,6 +90,7 @@ def load_recording(path: str | os.PathLike[str], *, vehicle: str | os.PathLike[s
     suite = sensor_suite(model, sensors)
     if suite.logger is None or not suite.logger.explicit:
         meas = _modelgen_file(path, vehicle or model.name, speed_kmh)
+        meas.vehicle = model.name
         return describe_channels(meas, model, suite, str(path))
     meas = read_logger_file(path, suite.logger, speed_kmh)
     meas.vehicle = model.name
