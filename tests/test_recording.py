@@ -590,3 +590,32 @@ def _road_column(path: Path) -> np.ndarray:
     lines = [line for line in path.read_text().splitlines() if not line.startswith("#")]
     j = lines[0].split(",").index("road_wheel_m")
     return np.array([float(line.split(",")[j]) for line in lines[1:]])
+
+
+def test_windows_exports_a_bom_latin1_and_a_units_row(tmp_path):
+    """A byte-order mark, a Latin-1 header (m/s\xb2) and a row of units under the header:
+    read, the units row skipped and recorded; the values are the written ones."""
+    t = np.arange(100) * 1e-3
+    acc = np.sin(3 * t)
+    toml = _write(tmp_path / "w.toml", '[time]\ncolumn = "Zeit"\n[[channel]]\n'
+                  'kind = "acceleration"\nat = "wheel"\ncolumn = "Beschl. [m/s²]"\n')
+    rows = ["Zeit;Beschl. [m/s²];Kommentar", "s;m/s²;-"]
+    rows += [f"{float(x)!r};{float(a)!r};ok" for x, a in zip(t, acc, strict=True)]
+    (tmp_path / "w.csv").write_bytes("\n".join(rows).encode("latin-1") + b"\n")
+    meas = load_recording(tmp_path / "w.csv", vehicle="quarter_car", sensors=toml,
+                          speed_kmh=36.0)
+    np.testing.assert_array_equal(meas.channels["acc_body_wheel_mps2"], acc)
+    rec = meas.metadata["recording"]
+    assert rec["encoding"] == "latin-1" and rec["units_row"] == "s,m/s²,-"
+    (tmp_path / "w.csv").write_bytes(b"\xef\xbb\xbf" + "\n".join(rows).encode("utf-8"))
+    meas = load_recording(tmp_path / "w.csv", vehicle="quarter_car", sensors=toml,
+                          speed_kmh=36.0)
+    np.testing.assert_array_equal(meas.channels["acc_body_wheel_mps2"], acc)
+
+
+def test_decimal_commas_are_named(tmp_path):
+    _write(tmp_path / "d.csv", "t;Acc\n0,000;0,5\n0,001;0,25\n")
+    toml = _write(tmp_path / "d.toml", '[time]\ncolumn = "t"\n' + QC_CHANNEL)
+    with pytest.raises(DataError) as exc:
+        load_recording(tmp_path / "d.csv", vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    assert "decimal commas" in _one_line_error(exc) and "line 2" in str(exc.value)

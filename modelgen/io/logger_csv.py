@@ -1,11 +1,15 @@
 """A logger's CSV as it comes: any header text, chosen columns, empty cells, a cut-off end.
 
-``#`` lines (and blank lines) before the header carry metadata (``# key: value``) as in the
-modelgen format; the first other line is the header, its cells any text (quoted or not),
-separated by ``,`` (or ``;`` or a tab when the header holds no comma). Only the columns asked
-for are parsed (a logger writes many, some of them text); numbers by Arrow's reader (correctly
-rounded), an empty cell is a missing sample (NaN: a slower channel between its samples, or a
-gap). A text column (ISO 8601 time) is returned as strings.
+The text is UTF-8 (a byte-order mark dropped) or, failing that, Latin-1 (``m/s\xb2`` from
+Windows tools). ``#`` lines (and blank lines) before the header carry metadata
+(``# key: value``) as in the modelgen format; the first other line is the header, its cells
+any text (quoted or not), separated by ``,`` (or ``;`` or a tab when the header holds no
+comma). Only the columns asked for are parsed (a logger writes many, some of them text);
+numbers by Arrow's reader (correctly rounded), an empty cell is a missing sample (NaN: a
+slower channel between its samples, or a gap). A row of unit texts right under the header
+(``s,g,km/h``: no number in any column read) is skipped; its texts are kept as metadata
+``units_row`` (the sensor file's ``unit`` is what counts). A text column (ISO 8601 time) is
+returned as strings.
 
 A file cut off mid-line (the last line has fewer fields than the header and no line end: the
 logger lost power or the copy stopped) loses that line: the reader drops it and reports its
@@ -19,6 +23,7 @@ import csv
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
@@ -49,6 +54,36 @@ class RawColumns:
     metadata: dict[str, str] = field(default_factory=dict)
     first_line: int = 2
     truncated_line: int | None = None
+
+
+def _text(path: str | os.PathLike[str]) -> tuple[str, str]:
+    """The file's text and its encoding: UTF-8 (a byte-order mark dropped), else Latin-1
+    (Windows tools write ``m/s\xb2`` so; every byte is a Latin-1 character)."""
+    data = Path(path).read_bytes()
+    try:
+        return data.decode("utf-8-sig"), "utf-8"
+    except UnicodeDecodeError:
+        return data.decode("latin-1"), "latin-1"
+
+
+def _number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _is_units_row(row: str, header: Sequence[str], wanted: Sequence[str], text: Sequence[str],
+                  delimiter: str) -> bool:
+    """Whether the first data row is a row of unit texts (``s,g,km/h``): no numeric column
+    the mapping reads holds a number there (nor one with a decimal comma), and one holds
+    text."""
+    cells = _split(row.rstrip("\r\n"), delimiter)
+    if len(cells) != len(header):
+        return False
+    mine = [cells[header.index(w)].strip() for w in wanted if w not in text]
+    return any(mine) and not any(_number(c.replace(",", ".")) for c in mine if c)
 
 
 def _delimiter(line: str) -> str:
@@ -87,10 +122,8 @@ def read_logger_csv(path: str | os.PathLike[str], wanted: Sequence[str],
         a row with another number of fields or a cell that is not a number (naming the line
         and column).
     """
-    from modelgen.io.csv import _text
-
     where = f"{path}: "
-    content = _text(path, where)
+    content, encoding = _text(path)
     lines = content.splitlines(keepends=True)
     metadata: dict[str, str] = {}
     i = 0
@@ -119,8 +152,17 @@ def read_logger_csv(path: str | os.PathLike[str], wanted: Sequence[str],
         if len(_split(body[-1], delimiter)) < len(header):
             truncated = first + len(body) - 1
             body.pop()
+    units_row = None
+    if body and _is_units_row(body[0], header, wanted, text, delimiter):
+        units_row = [c.strip() for c in _split(body[0].rstrip("\r\n"), delimiter)]
+        body.pop(0)
+        first += 1
     if not body:
         raise DataError(f"{where}no data rows after the header (line {i + 1})")
+    if encoding != "utf-8":
+        metadata.setdefault("encoding", encoding)
+    if units_row is not None:
+        metadata.setdefault("units_row", ",".join(units_row))
     # Unique names for Arrow (unwanted columns may repeat), the wanted ones under their own.
     names = [h if h in wanted else f"\0{j}" for j, h in enumerate(header)]
     kinds = {w: pa.string() if w in text else pa.float64() for w in wanted}
@@ -159,12 +201,11 @@ def _locate(body: Sequence[str], header: Sequence[str], wanted: Sequence[str],
                             f"{len(header)}")
         for name, j in index.items():
             cell = cells[j].strip()
-            if cell:
-                try:
-                    float(cell)
-                except ValueError:
-                    raise DataError(f"{where}line {line}, column {name!r}: {cell!r} is not a "
-                                    "number") from None
+            if cell and not _number(cell):
+                hint = ("; decimal commas are not read: export with decimal points"
+                        if _number(cell.replace(",", ".")) else "")
+                raise DataError(f"{where}line {line}, column {name!r}: {cell!r} is not a "
+                                f"number{hint}")
 
 
 def parse_iso8601(stamps: np.ndarray, first_line: int, where: str) -> tuple[np.ndarray, str]:

@@ -36,6 +36,8 @@ from modelgen.world.time_base import unify
 log = logging.getLogger("modelgen")
 #: Columns of a modelgen-format file that are not sensor channels.
 TRAVEL = ("speed_mps", "distance_m")
+#: What the file reader noted that the recording record keeps.
+READER_NOTES = ("truncated_line", "start_time", "encoding", "units_row")
 #: A reading whose median is within this share of 1 g still carries gravity.
 GRAVITY_BAND = 0.2
 
@@ -255,7 +257,7 @@ def read_logger_file(path: str | os.PathLike[str], lmap: LoggerMap,
                sparse=[c for c in (lmap.lat_column, lmap.lon_column) if c])
     record: dict[str, Any] = {
         "file": str(path), "time": {"column": lmap.time_column, "unit": lmap.time_unit},
-        **{k: v for k, v in file_meta.items() if k in ("truncated_line", "start_time")}}
+        **{k: v for k, v in file_meta.items() if k in READER_NOTES}}
     record["time"].update({k: tb.record[k] for k in ("jitter_max_s", "jitter_rms_s",
                                                      "tolerance_s", "uniform")})
     record["rate_hz"] = tb.record["rate_hz"]
