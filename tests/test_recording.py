@@ -607,9 +607,10 @@ def test_windows_exports_a_bom_latin1_and_a_units_row(tmp_path):
     np.testing.assert_array_equal(meas.channels["acc_body_wheel_mps2"], acc)
     rec = meas.metadata["recording"]
     assert rec["encoding"] == "latin-1" and rec["units_row"] == "s,m/s²,-"
-    (tmp_path / "w.csv").write_bytes(b"\xef\xbb\xbf" + "\n".join(rows).encode("utf-8"))
-    meas = load_recording(tmp_path / "w.csv", vehicle="quarter_car", sensors=toml,
-                          speed_kmh=36.0)
+    (tmp_path / "w.csv").write_bytes(b"\xef\xbb\xbf# vehicle: quarter_car\n"
+                                     + "\n".join(rows).encode("utf-8"))
+    meas = load_recording(tmp_path / "w.csv", sensors=toml, speed_kmh=36.0)
+    assert meas.vehicle == "quarter_car"  # named by the metadata line after the mark
     np.testing.assert_array_equal(meas.channels["acc_body_wheel_mps2"], acc)
 
 

@@ -86,6 +86,42 @@ def _is_units_row(row: str, header: Sequence[str], wanted: Sequence[str], text: 
     return any(mine) and not any(_number(c.replace(",", ".")) for c in mine if c)
 
 
+def _head(content: str, where: str) -> tuple[dict[str, str], list[str], str, int, int]:
+    """The metadata, the header's cells, the delimiter, the header's 0-based line index and
+    the offset of the first data row (read line by line: the body is not split)."""
+    metadata: dict[str, str] = {}
+    pos = i = 0
+    while pos < len(content):
+        nl = content.find("\n", pos)
+        end = len(content) if nl < 0 else nl + 1
+        line = content[pos:end]
+        if line.strip() and not line.startswith("#"):
+            delimiter = _delimiter(line)
+            return (metadata, [h.strip() for h in _split(line.rstrip("\r\n"), delimiter)],
+                    delimiter, i, end)
+        key, colon, value = line[1:].partition(":")
+        if line.startswith("#") and colon and key.strip():
+            metadata[key.strip()] = value.strip()
+        pos, i = end, i + 1
+    raise DataError(f"{where}empty file: no header row and no data")
+
+
+def csv_head(path: str | os.PathLike[str]) -> tuple[dict[str, str], list[str]]:
+    """The ``# key: value`` metadata and the header cells of a logger's CSV."""
+    with Path(path).open("rb") as fh:
+        data = fh.read(1 << 20)
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        text = data.decode("utf-8-sig" if exc.start > len(data) - 4 else "latin-1",
+                           errors="ignore")
+    try:
+        head = _head(text, "")
+    except DataError:
+        head = _head(_text(path)[0], "")  # metadata longer than the first MiB
+    return head[0], head[1]
+
+
 def _delimiter(line: str) -> str:
     if "," in line:
         return ","
@@ -124,18 +160,7 @@ def read_logger_csv(path: str | os.PathLike[str], wanted: Sequence[str],
     """
     where = f"{path}: "
     content, encoding = _text(path)
-    lines = content.splitlines(keepends=True)
-    metadata: dict[str, str] = {}
-    i = 0
-    while i < len(lines) and (lines[i].startswith("#") or not lines[i].strip()):
-        key, colon, value = lines[i][1:].partition(":")
-        if lines[i].startswith("#") and colon and key.strip():
-            metadata[key.strip()] = value.strip()
-        i += 1
-    if i == len(lines):
-        raise DataError(f"{where}empty file: no header row and no data")
-    delimiter = _delimiter(lines[i])
-    header = [h.strip() for h in _split(lines[i].rstrip("\r\n"), delimiter)]
+    metadata, header, delimiter, i, offset = _head(content, where)
     missing = [w for w in wanted if w not in header]
     if missing:
         raise missing_columns_error(where, missing, header)
@@ -143,21 +168,25 @@ def read_logger_csv(path: str | os.PathLike[str], wanted: Sequence[str],
     if twice:
         raise DataError(f"{where}the header names column(s) {twice} more than once; the "
                         "sensor file cannot tell which is meant")
-    body = lines[i + 1:]
-    while body and not body[-1].strip():
-        body.pop()
+    raw = content[offset:]
+    body = raw.rstrip()  # trailing blank lines end the file
+    del content
     first = i + 2
     truncated = None
-    if body and not body[-1].endswith(("\n", "\r")):
-        if len(_split(body[-1], delimiter)) < len(header):
-            truncated = first + len(body) - 1
-            body.pop()
+    if "\n" not in raw[len(body):] and "\r" not in raw[len(body):]:  # no line end at all
+        cut = body.rfind("\n")
+        if len(_split(body[cut + 1:], delimiter)) < len(header):
+            truncated = first + body.count("\n")
+            body = body[:max(cut, 0)]
+    del raw
     units_row = None
-    if body and _is_units_row(body[0], header, wanted, text, delimiter):
-        units_row = [c.strip() for c in _split(body[0].rstrip("\r\n"), delimiter)]
-        body.pop(0)
+    nl = body.find("\n")
+    row0 = body if nl < 0 else body[:nl]
+    if body and _is_units_row(row0, header, wanted, text, delimiter):
+        units_row = [c.strip() for c in _split(row0.rstrip("\r"), delimiter)]
+        body = "" if nl < 0 else body[nl + 1:]
         first += 1
-    if not body:
+    if not body.strip():
         raise DataError(f"{where}no data rows after the header (line {i + 1})")
     if encoding != "utf-8":
         metadata.setdefault("encoding", encoding)
@@ -168,14 +197,14 @@ def read_logger_csv(path: str | os.PathLike[str], wanted: Sequence[str],
     kinds = {w: pa.string() if w in text else pa.float64() for w in wanted}
     try:
         table = pa_csv.read_csv(
-            pa.py_buffer("".join(body).encode("utf-8")),
+            pa.py_buffer((body + "\n").encode("utf-8")),
             read_options=pa_csv.ReadOptions(column_names=names),
             parse_options=pa_csv.ParseOptions(delimiter=delimiter, ignore_empty_lines=False),
             convert_options=pa_csv.ConvertOptions(
                 include_columns=list(dict.fromkeys(wanted)), column_types=kinds,
                 null_values=[""], strings_can_be_null=True))
     except (pa.ArrowInvalid, pa.ArrowTypeError):
-        _locate(body, header, wanted, text, delimiter, first, where)
+        _locate(body.splitlines(), header, wanted, text, delimiter, first, where)
         raise DataError(f"{where}could not parse the data rows") from None
     columns = {}
     for w in dict.fromkeys(wanted):

@@ -128,15 +128,12 @@ def _peek_metadata(path: Path) -> dict[str, str]:
         from modelgen.world.logger_mdf import mdf_metadata
 
         return mdf_metadata(path)
-    out: dict[str, str] = {}
-    with path.open(encoding="utf-8", errors="replace") as fh:
-        for line in fh:
-            if line.strip() and not line.startswith("#"):
-                break
-            key, colon, value = line[1:].partition(":")
-            if colon and key.strip():
-                out[key.strip()] = value.strip()
-    return out
+    from modelgen.io.logger_csv import csv_head
+
+    try:
+        return csv_head(path)[0]
+    except DataError:
+        return {}  # an empty file: the reader says so
 
 
 def _modelgen_file(path: Path, vehicle: Any, speed_kmh: float | None) -> Measurement:
@@ -172,11 +169,12 @@ def _peek_columns(path: Path) -> list[str]:
         from modelgen.world.logger_mdf import mdf_channel_names
 
         return mdf_channel_names(path)
-    with path.open(encoding="utf-8", errors="replace") as fh:
-        for line in fh:
-            if line.strip() and not line.startswith("#"):
-                return [c.strip() for c in line.split(",")]
-    return []
+    from modelgen.io.logger_csv import csv_head
+
+    try:
+        return csv_head(path)[1]
+    except DataError:
+        return []  # an empty file: the reader says so
 
 
 def _time_seconds(raw: np.ndarray, lmap: LoggerMap, first_line: int, where: str
