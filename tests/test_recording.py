@@ -217,7 +217,8 @@ def test_jitter_above_the_tolerance_is_resampled_and_recorded(tmp_path):
     assert "jitter" in rec["resampling"]["Acc"]["method"]
     assert abs(meas.dt / dt - 1) < 0.01
     bound = (w * 1.4 * dt) ** 2 / 8 + 1e-12  # the longest source step is 1.4 dt
-    assert np.max(np.abs(meas.channels["acc_body_wheel_mps2"] - np.sin(w * meas.time))) < bound
+    absolute = meas.time + t[0]  # the time base counts from the first stamp
+    assert np.max(np.abs(meas.channels["acc_body_wheel_mps2"] - np.sin(w * absolute))) < bound
 
 
 def test_the_tolerance_is_the_sensor_files(tmp_path):
@@ -620,3 +621,14 @@ def test_decimal_commas_are_named(tmp_path):
     with pytest.raises(DataError) as exc:
         load_recording(tmp_path / "d.csv", vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
     assert "decimal commas" in _one_line_error(exc) and "line 2" in str(exc.value)
+
+
+def test_epoch_milliseconds_become_seconds_from_the_first_stamp(tmp_path):
+    """A logger's clock in epoch ms (1.7e12): read relative to its first stamp, which the
+    record keeps; in absolute seconds float64 could not hold a uniform 1 ms step."""
+    epoch = 1_714_557_600_000
+    stamps = [str(epoch + k) for k in range(500)]
+    data, toml = _qc_file(tmp_path, stamps, np.sin(np.arange(500) * 1e-3), time_unit="ms")
+    meas = load_recording(data, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    np.testing.assert_allclose(meas.time, np.arange(500) * 1e-3, rtol=0, atol=1e-12)
+    assert meas.metadata["recording"]["start_time"] == f"{epoch} ms"

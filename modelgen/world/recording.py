@@ -179,17 +179,24 @@ def _peek_columns(path: Path) -> list[str]:
 
 def _time_seconds(raw: np.ndarray, lmap: LoggerMap, first_line: int, where: str
                   ) -> tuple[np.ndarray, str | None]:
-    """The time column in s (and the first stamp as text for ISO 8601), checked."""
+    """The time column in s from its first stamp (and that stamp as text unless 0), checked.
+
+    Relative, because a logger's clock (epoch milliseconds, hours of uptime) leaves too few
+    float64 digits for a uniform step once in seconds (1.7e9 s carries 2.4e-7 s of rounding).
+    """
     if lmap.time_unit == "iso8601":
         from modelgen.io.logger_csv import parse_iso8601
 
         return parse_iso8601(raw, first_line, where)
-    t = np.asarray(raw, dtype=np.float64) * TIME_UNITS[lmap.time_unit]
-    bad = np.flatnonzero(~np.isfinite(t))
+    stamps = np.asarray(raw, dtype=np.float64)
+    bad = np.flatnonzero(~np.isfinite(stamps))
     if bad.size:
         raise DataError(f"{where}line {first_line + int(bad[0])}: the time column "
                         f"{lmap.time_column!r} is empty or not finite")
-    return t, None
+    first = float(stamps[0])
+    t = (stamps - first) * TIME_UNITS[lmap.time_unit] if first else \
+        stamps * TIME_UNITS[lmap.time_unit]
+    return t, (f"{first:.17g} {lmap.time_unit}" if first else None)
 
 
 def _check_increasing(t: np.ndarray, lmap: LoggerMap, first_line: int, where: str) -> None:
