@@ -237,6 +237,10 @@ def _series(path: Path, lmap: LoggerMap, where: str
     from modelgen.world.logger_mdf import read_logger_mdf
 
     series, meta, names = read_logger_mdf(path, lmap, optional, TIME_UNITS[lmap.time_unit])
+    first = min(float(t[0]) for t, _ in series.values()) if series else 0.0
+    if first:  # one offset for every group: they stay aligned (as a CSV's, from the first)
+        series = {n: (t - first, x) for n, (t, x) in series.items()}
+        meta["start_time"] = f"{first:.17g} s"
     for name, (t, _) in series.items():
         back = np.flatnonzero(np.diff(t) <= 0)
         if back.size:
