@@ -25,13 +25,13 @@ from modelgen.errors import DataError
 from modelgen.io.metadata import decode_metadata
 from modelgen.world.logger_map import (
     GRAVITY,
-    SPEED_UNITS,
     TIME_UNITS,
     ChannelMap,
     LoggerMap,
 )
 from modelgen.world.measurement import Measurement
 from modelgen.world.time_base import unify
+from modelgen.world.travel import cut_standstill, travel
 
 log = logging.getLogger("modelgen")
 #: Columns of a modelgen-format file that are not sensor channels.
@@ -272,7 +272,7 @@ def read_logger_file(path: str | os.PathLike[str], lmap: LoggerMap,
     record["rate_hz"] = tb.record["rate_hz"]
     if tb.record["resampled"]:
         record["resampling"] = tb.record["resampled"]
-    speed, distance, record["speed_source"], extra = _travel(tb, lmap, speed_kmh, where)
+    speed, distance, record["speed_source"], extra = travel(tb, lmap, speed_kmh, where)
     record.update(extra)
     channels: dict[str, np.ndarray] = {}
     gravity_removed: list[str] = []
@@ -303,7 +303,7 @@ def read_logger_file(path: str | os.PathLike[str], lmap: LoggerMap,
     except DataError as exc:
         raise DataError(f"{where}{exc}") from None
     if record["speed_source"] != "constant":
-        meas = _standstill(meas, record, where)
+        meas = cut_standstill(meas, record, where)
     return meas
 
 
@@ -340,65 +340,6 @@ def _three_axis(tb: Any, ch: ChannelMap, speed: np.ndarray, where: str
     except DataError as exc:
         raise DataError(f"{where}channel {ch.name}: {exc}") from None
     return np.asarray(vertical, dtype=np.float64), dict(info)
-
-
-def _travel(tb: Any, lmap: LoggerMap, speed_kmh: float | None, where: str
-            ) -> tuple[np.ndarray, np.ndarray, str, dict[str, Any]]:
-    """Speed (N,) m/s, distance (N,) m, the source and what the source records."""
-    from modelgen.world.measurement_files import _distance
-
-    t = tb.time
-    if speed_kmh is not None:
-        if not (isinstance(speed_kmh, int | float) and np.isfinite(speed_kmh) and speed_kmh > 0):
-            raise DataError(f"{where}--speed must be > 0 km/h, got {speed_kmh!r}")
-        v = np.full(t.size, speed_kmh / 3.6)
-        return v, (t - t[0]) * (speed_kmh / 3.6), "constant", {}
-    if lmap.speed_column:
-        v = tb.values[lmap.speed_column] * SPEED_UNITS[lmap.speed_unit]
-        return _finite_speed(v, lmap.speed_column, where), _distance(t, v, None), "column", {}
-    if "speed_mps" in tb.values:
-        v = _finite_speed(tb.values["speed_mps"], "speed_mps", where)
-        d = tb.values.get("distance_m")
-        return v, _distance(t, v, None) if d is None else d, "column", {}
-    if "distance_m" in tb.values:
-        d = tb.values["distance_m"]
-        return np.gradient(d, t), d, "column", {}
-    if lmap.lat_column:
-        from modelgen.world.gps_speed import speed_from_positions
-
-        try:
-            v, d, info = speed_from_positions(t, tb.values[lmap.lat_column],
-                                              tb.values[lmap.lon_column],
-                                              columns=(lmap.lat_column, lmap.lon_column))
-        except DataError as exc:
-            raise DataError(f"{where}{exc}") from None
-        return np.asarray(v, dtype=np.float64), np.asarray(d, dtype=np.float64), "gps", \
-            {"gps": dict(info)}
-    raise DataError(f"{where}no speed: the sensor file names no [speed] column (nor "
-                    "[position] lat/lon) and the file has no speed_mps/distance_m; add one, or "
-                    "state a constant speed (--speed KMH)")
-
-
-def _finite_speed(v: np.ndarray, column: str, where: str) -> np.ndarray:
-    bad = np.flatnonzero(~np.isfinite(v))
-    if bad.size:
-        raise DataError(f"{where}the speed column {column!r} has no value at sample "
-                        f"{int(bad[0])}; fill it or state a constant speed (--speed KMH)")
-    return v
-
-
-def _standstill(meas: Measurement, record: dict[str, Any], where: str) -> Measurement:
-    """Standstill stretches as gaps (:mod:`modelgen.world.standstill`), recorded."""
-    from modelgen.world.standstill import mark_standstill
-
-    try:
-        meas, stood = mark_standstill(meas)
-    except DataError as exc:
-        raise DataError(f"{where}{exc}") from None
-    if stood.get("intervals"):
-        record["standstill"] = stood
-    meas.metadata["recording"] = record
-    return meas
 
 
 def recorded_true_road(path: str | os.PathLike[str], inputs: tuple[str, ...], *,
