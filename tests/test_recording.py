@@ -632,3 +632,19 @@ def test_epoch_milliseconds_become_seconds_from_the_first_stamp(tmp_path):
     meas = load_recording(data, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
     np.testing.assert_allclose(meas.time, np.arange(500) * 1e-3, rtol=0, atol=1e-12)
     assert meas.metadata["recording"]["start_time"] == f"{epoch} ms"
+
+
+def test_a_speed_that_starts_late_cuts_the_drive_not_holds_it(tmp_path, caplog):
+    """A 10 Hz speed from 2 s on beside 1 kHz channels from 0 s: the speed is held for at most
+    one of its steps (0.1 s), the drive cut to 1.9 s onward with one warning."""
+    t = np.arange(5001) * 1e-3
+    v = 10.0 + 0.5 * t
+    speed = [repr(float(x)) if k % 100 == 0 and k >= 2000 else "" for k, x in enumerate(v)]
+    data, toml = _qc_file(tmp_path, [repr(float(x)) for x in t], np.sin(t), speed=speed)
+    with caplog.at_level(logging.WARNING, logger="modelgen"):
+        meas = load_recording(data, vehicle="quarter_car", sensors=toml)
+    assert abs(meas.time[0] - 1.9) < 1e-9 and abs(meas.time[-1] - 5.0) < 1e-9
+    assert meas.metadata["recording"]["trimmed_s"][0] == pytest.approx(1.9)
+    np.testing.assert_allclose(meas.speed[meas.time >= 2.0], v[t >= 2.0 - 1e-12], rtol=1e-12)
+    assert np.all(meas.speed[meas.time < 2.0] == v[2000])  # held, 0.1 s at most
+    assert sum("cut to that stretch" in r.getMessage() for r in caplog.records) == 1

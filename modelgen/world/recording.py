@@ -272,6 +272,10 @@ def read_logger_file(path: str | os.PathLike[str], lmap: LoggerMap,
     record["rate_hz"] = tb.record["rate_hz"]
     if tb.record["resampled"]:
         record["resampling"] = tb.record["resampled"]
+    if "trimmed_s" in tb.record:
+        record["trimmed_s"] = tb.record["trimmed_s"]
+        log.warning("warning: %s: a slower channel covers only %.6g s to %.6g s of the file; "
+                    "the drive is cut to that stretch", path, *tb.record["trimmed_s"])
     speed, distance, record["speed_source"], extra = travel(tb, lmap, speed_kmh, where)
     record.update(extra)
     channels: dict[str, np.ndarray] = {}

@@ -14,9 +14,11 @@ fastest series (those whose median step is within 1.5x the smallest) define the 
   are NaN (a gap the estimators bridge), never a straight line across.
 
 A slower series (a 10 Hz CAN speed, a slow MDF4 group) is linearly interpolated onto the base
-from its own samples (empty cells dropped), holding its end values beyond its first and last
-sample; GPS fixes are placed at their nearest base sample, NaN between. The method and rates
-go to the measurement's metadata (``recording``).
+from its own samples (empty cells dropped), holding its end values for up to one of its own
+steps beyond its first and last sample; the base is cut to the interval every slower series
+covers so (``trimmed_s``), never holding a value longer. GPS fixes are placed at their
+nearest base sample, NaN between. The method and rates go to the measurement's metadata
+(``recording``).
 """
 
 from __future__ import annotations
@@ -150,6 +152,7 @@ def unify(series: Mapping[str, Series], tolerance_s: float | None = None,
             values[n] = _interp(grid, t, x, dt, gaps=True)
             resampled[n] = {"method": f"linear interpolation ({why})",
                             "source_rate_hz": 1.0 / steps[n]}
+    lo, hi = -np.inf, np.inf  # the interval every slow channel covers
     for n, (t, x) in series.items():
         if n in values:
             continue
@@ -162,7 +165,21 @@ def unify(series: Mapping[str, Series], tolerance_s: float | None = None,
                             "source_rate_hz": 1.0 / steps[n]}
             continue
         values[n] = _interp(grid, t, x, dt, gaps=False)
-        resampled[n] = {"method": "linear interpolation between its samples, end values held",
-                        "source_rate_hz": 1.0 / steps[n]}
+        resampled[n] = {"method": "linear interpolation between its samples, end values held "
+                        "up to one of its steps", "source_rate_hz": 1.0 / steps[n]}
+        valid = t[~np.isnan(x)]
+        lo = max(lo, valid[0] - steps[n])
+        hi = min(hi, valid[-1] + steps[n])
     record.update(rate_hz=1.0 / dt, uniform=bool(uniform), resampled=resampled)
+    keep = (grid >= lo - 1e-9 * dt) & (grid <= hi + 1e-9 * dt)
+    if not keep.all():
+        # A slow channel that starts late or ends early would be held for longer than one of
+        # its own steps: a made-up value. The base keeps only what every channel covers.
+        if keep.sum() < 2:
+            raise DataError(f"{where}the slow channel(s) cover less than two samples of the "
+                            f"fast ones ({lo:g} s to {hi:g} s)")
+        first, last = int(np.argmax(keep)), int(keep.size - np.argmax(keep[::-1]))
+        grid = grid[first:last]
+        values = {n: v[first:last] for n, v in values.items()}
+        record["trimmed_s"] = [float(grid[0]), float(grid[-1])]
     return TimeBase(np.ascontiguousarray(grid, dtype=np.float64), values, record)
