@@ -648,3 +648,19 @@ def test_a_speed_that_starts_late_cuts_the_drive_not_holds_it(tmp_path, caplog):
     np.testing.assert_allclose(meas.speed[meas.time >= 2.0], v[t >= 2.0 - 1e-12], rtol=1e-12)
     assert np.all(meas.speed[meas.time < 2.0] == v[2000])  # held, 0.1 s at most
     assert sum("cut to that stretch" in r.getMessage() for r in caplog.records) == 1
+
+
+def test_an_mdf4_unit_that_contradicts_the_sensor_file_is_refused(tmp_path):
+    """The MDF4 channel says g, the sensor file (no unit: m/s^2) would read it as m/s^2."""
+    t = np.arange(300) * 1e-3
+    path = write_mdf_groups(tmp_path / "u.mf4", [(t, {"AccZ": 0.1 * np.sin(t)})],
+                            units={"AccZ": "g"})
+    toml = _write(tmp_path / "u.toml", '[time]\ncolumn = "master"\n[[channel]]\n'
+                  'kind = "acceleration"\nat = "wheel"\ncolumn = "AccZ"\n')
+    with pytest.raises(DataError) as exc:
+        load_recording(path, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    assert 'unit = "g"' in _one_line_error(exc)
+    _write(tmp_path / "u.toml", toml.read_text() + 'unit = "g"\n')
+    meas = load_recording(path, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    np.testing.assert_allclose(meas.channels["acc_body_wheel_mps2"], 0.1 * GRAVITY * np.sin(t),
+                               rtol=1e-15)

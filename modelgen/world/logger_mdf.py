@@ -18,6 +18,17 @@ import numpy as np
 
 from modelgen.errors import DataError, ModelgenError
 
+#: Unit texts MDF4 writers use, as the sensor file's unit names.
+UNIT_SPELLINGS = {"m/s²": "m/s^2", "m/s2": "m/s^2", "m/s/s": "m/s^2", "°": "deg",
+                  "°/s": "deg/s", "rad/s²": "rad/s^2", "°/s²": "deg/s^2", "kph": "km/h",
+                  "kmh": "km/h", "km/hr": "km/h", "sec": "s"}
+
+
+def unit_name(text: str) -> str:
+    """An MDF channel's unit text in the sensor file's spelling (as is when unknown)."""
+    norm = text.strip().replace(" ", "")
+    return UNIT_SPELLINGS.get(norm, UNIT_SPELLINGS.get(norm.lower(), norm))
+
 
 def _open(path: str | os.PathLike[str]) -> Any:
     from asammdf import MDF
@@ -62,9 +73,9 @@ def mdf_channel_names(path: str | os.PathLike[str]) -> list[str]:
 def read_logger_mdf(path: str | os.PathLike[str], lmap: Any, optional: Sequence[str],
                     time_factor: float
                     ) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], dict[str, str],
-                               list[str]]:
-    """The mapped channels of an MDF file as (stamps s, values) series, the header's metadata
-    and the file's channel names.
+                               list[str], dict[str, str]]:
+    """The mapped channels of an MDF file as (stamps s, values) series, the header's metadata,
+    the file's channel names and each mapped channel's unit text.
 
     Raises
     ------
@@ -97,7 +108,7 @@ def read_logger_mdf(path: str | os.PathLike[str], lmap: Any, optional: Sequence[
             g, i = places[lmap.time_column][0]
             own_time = (g, np.asarray(mdf.get(lmap.time_column, group=g, index=i).samples,
                                       dtype=np.float64) * time_factor)
-        series = {}
+        series, units = {}, {}
         for c in wanted:
             g, i = places[c][0]
             sig = mdf.get(c, group=g, index=i)
@@ -109,6 +120,7 @@ def read_logger_mdf(path: str | os.PathLike[str], lmap: Any, optional: Sequence[
                                     "[time] column = \"master\" (each group's time base)")
                 t = own_time[1]
             series[c] = (t, np.asarray(sig.samples, dtype=np.float64))
+            units[c] = sig.unit if isinstance(sig.unit, str) else ""
         meta = _properties(mdf.header.comment or "")
     except ModelgenError:
         raise
@@ -117,4 +129,4 @@ def read_logger_mdf(path: str | os.PathLike[str], lmap: Any, optional: Sequence[
                         f"{str(exc).splitlines()[0] if str(exc) else ''}") from None
     finally:
         mdf.close()
-    return series, meta, names
+    return series, meta, names, units

@@ -25,6 +25,7 @@ from modelgen.errors import DataError
 from modelgen.io.metadata import decode_metadata
 from modelgen.world.logger_map import (
     GRAVITY,
+    SPEED_UNITS,
     TIME_UNITS,
     ChannelMap,
     LoggerMap,
@@ -236,7 +237,9 @@ def _series(path: Path, lmap: LoggerMap, where: str
         return series, meta, raw.header
     from modelgen.world.logger_mdf import read_logger_mdf
 
-    series, meta, names = read_logger_mdf(path, lmap, optional, TIME_UNITS[lmap.time_unit])
+    series, meta, names, units = read_logger_mdf(path, lmap, optional,
+                                                 TIME_UNITS[lmap.time_unit])
+    _check_mdf_units(units, lmap, where)
     first = min(float(t[0]) for t, _ in series.values()) if series else 0.0
     if first:  # one offset for every group: they stay aligned (as a CSV's, from the first)
         series = {n: (t - first, x) for n, (t, x) in series.items()}
@@ -247,6 +250,26 @@ def _series(path: Path, lmap: LoggerMap, where: str
             raise DataError(f"{where}channel {name!r}: time is not strictly increasing at "
                             f"sample {int(back[0]) + 1}")
     return series, meta, names
+
+
+def _check_mdf_units(units: Mapping[str, str], lmap: LoggerMap, where: str) -> None:
+    """An MDF4 channel's own unit text against the sensor file's unit (the SI one when it
+    names none): a known unit that differs is refused, a factor of 9.81 or 3.6 otherwise.
+    Unknown texts (``V``, ``-``) and channels with a scale or offset are the sensor file's."""
+    from modelgen.world.logger_map import UNITS
+    from modelgen.world.logger_mdf import unit_name
+
+    declared = {c: ch.unit for ch in lmap.channels for c in ch.columns
+                if ch.unit and (ch.scale, ch.offset) == (1.0, 0.0)}
+    if lmap.speed_column:
+        declared[lmap.speed_column] = lmap.speed_unit
+    for column, text in units.items():
+        stated = unit_name(text)
+        if column in declared and stated != declared[column] and (
+                stated in UNITS or stated in SPEED_UNITS):
+            raise DataError(f"{where}channel {column!r} is in {text!r} by the file, the sensor "
+                            f"file says {declared[column]!r}: set unit = \"{stated}\" in its "
+                            "table (or a scale)")
 
 
 def read_logger_file(path: str | os.PathLike[str], lmap: LoggerMap,
