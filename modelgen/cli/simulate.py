@@ -124,6 +124,10 @@ def run(args: argparse.Namespace) -> int:
     sc = replace(sc, **changes, **_world_changes(args))
     load_model(sc.vehicle).load_parameters(sc.params)  # a bad --params fails before any output
     road = _road(args.road, sc) if args.road else None
+    logger = _logger_map(sc)  # a bad sensor file fails before any output, too
+    if logger is not None and logger.lat_column and not args.gps:  # type: ignore[attr-defined]
+        raise SpecError("the sensor file maps [position] columns: give the drive a GPS track "
+                        "(--gps LAT,LON)")
     log.info("simulating %s: %s, %.1f km/h, %.0f m at %.0f Hz", sc.name, sc.vehicle,
              sc.speed_kmh, sc.length_m, sc.rate_hz)
     meas = simulate_drive(sc, road=road)
@@ -135,9 +139,26 @@ def run(args: argparse.Namespace) -> int:
         meas.metadata["gps_start"] = ",".join(f"{v:g}" for v in start)
     if road is not None:
         meas.metadata["road_file"] = str(args.road)
-    save_measurement(args.out, meas, force=args.force)
+    if logger is not None:  # the sensor file maps a logger's file: write it in that layout
+        from modelgen.world.logger_files import save_logger_file
+
+        save_logger_file(args.out, meas, logger, force=args.force)
+    else:
+        save_measurement(args.out, meas, force=args.force)
     log.info("wrote %s (%d samples, channels %s)", args.out, len(meas), ", ".join(meas.channels))
     return 0
+
+
+def _logger_map(sc: object) -> object:
+    """The logger mapping of the scenario's sensor file, or None (modelgen's own layout)."""
+    from modelgen.model.vehicle import load_model
+    from modelgen.world.sensors import is_sensor_file, sensor_suite
+
+    sensors = sc.sensors  # type: ignore[attr-defined]
+    if not isinstance(sensors, str | Path) or not is_sensor_file(sensors):
+        return None
+    logger = sensor_suite(load_model(sc.vehicle), sensors).logger  # type: ignore[attr-defined]
+    return logger if logger is not None and logger.explicit else None
 
 
 def _road(path: Path, sc: object) -> object:
