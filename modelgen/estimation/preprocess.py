@@ -64,7 +64,8 @@ from modelgen.estimation.gaps import interpolated_measurement
 from modelgen.model.parameters import ParameterSet
 from modelgen.model.vehicle import VehicleModel
 from modelgen.runtime.core import compiled_model
-from modelgen.world.sensors import Channel, body_point, channel_catalog, prefilter_sos
+from modelgen.world.logger_filters import Prefilter, compensate, lost_waves
+from modelgen.world.sensors import Channel, body_point, channel_catalog
 
 Array = NDArray[np.float64]
 DEFAULT_LONGEST_WAVE = 250.0
@@ -219,7 +220,7 @@ class Reconstruction:
         Coordinates no vertical sensor sees, set to 0.
     direct : bool
         Every coordinate is a channel of its own: y is those channels as they are.
-    prefiltered : dict of str to tuple
+    prefiltered : dict of str to tuple of Stage
         The channels a logger pre-filtered, with their filters (compensated for their phase,
         :func:`undo_prefilter_phase`).
     dynamic : ZeroDynamics or None
@@ -233,7 +234,7 @@ class Reconstruction:
     G: Array
     zeroed: tuple[str, ...]
     direct: bool
-    prefiltered: dict[str, tuple[Any, ...]] = field(default_factory=dict)
+    prefiltered: dict[str, Prefilter] = field(default_factory=dict)
     dynamic: ZeroDynamics | None = None
 
     @property
@@ -542,7 +543,28 @@ def checked_plan(meas: Any, model: VehicleModel, params: ParameterSet
         record["zero_dynamics"] = [model.coordinates[i] for i in plan.dynamic.unknown]
     if plan.prefiltered:
         record["prefilters_compensated"] = sorted(plan.prefiltered)
+        record.update(_prefilter_limits(plan, meas))
     return plan, record
+
+
+def _prefilter_limits(plan: Reconstruction, meas: Any) -> dict[str, Any]:
+    """What the logger's filters took that the preprocessing cannot give back, per channel,
+    and the waveband left (module doc): the shorter of the integrators' long-wave limit and
+    speed / f_lo of a high-pass (an AC coupling, compensated above f_lo only, so the two
+    high-passes are not undone twice), and the longest speed / f_hi of a low-pass."""
+    speed = float(np.mean(meas.speed))
+    limits = {n: lost_waves(plan.prefiltered[n], meas.dt, speed) for n in sorted(plan.prefiltered)}
+    used = [limits[n] for n in plan.channels if n in limits]
+    out: dict[str, Any] = {"prefilters": limits}
+    longest = [d["longest_wave_m"] for d in used if "longest_wave_m" in d]
+    if plan.band_limited:
+        longest.append(DEFAULT_LONGEST_WAVE)
+    if longest:
+        out["longest_wave_m"] = min(longest)
+    shortest = [d["shortest_wave_m"] for d in used if "shortest_wave_m" in d]
+    if shortest:
+        out["shortest_wave_m"] = max(shortest)
+    return out
 
 
 def measured_coordinates(meas: Any, model: VehicleModel, params: ParameterSet,
@@ -620,15 +642,12 @@ def channel_values(meas: Any, channel: Channel) -> Array:
     return values
 
 
-def undo_prefilter_phase(values: Array, prefilter: tuple[Any, ...], dt: float) -> Array:
-    """A pre-filtered channel with the filter's phase removed: the same filter run again,
-    backward in time. The pair has zero phase and the gain |H|^2: no delay, and below the
-    cut-off almost no attenuation (|H|^2 = 1 / (1 + (f / f_c)^(2 order))). Offline only."""
-    from scipy.signal import sosfilt, sosfilt_zi
-
-    sos = prefilter_sos(prefilter, dt)
-    reverse = values[::-1]
-    return sosfilt(sos, reverse, zi=sosfilt_zi(sos) * reverse[0])[0][::-1]
+def undo_prefilter_phase(values: Array, prefilter: Prefilter, dt: float) -> Array:
+    """A pre-filtered channel (N,) with its filter stages' phase removed, offline: the cascade
+    run again backward in time (zero phase, gain |H|^2), and for stages with pass-band ripple
+    or a high-pass the gain divided out in their half-power band
+    (:func:`modelgen.world.logger_filters.compensate`)."""
+    return compensate(values, prefilter, dt)
 
 
 def _integrate_zero_dynamics(zd: ZeroDynamics, Y: Array, acc: Array, dt: float, speed: float,

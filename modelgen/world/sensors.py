@@ -12,9 +12,12 @@ A channel is one measured signal, a table of
 ``name``       the column in measurement files (defaults below);
 ``sigma``      the white-noise standard deviation in the channel's SI unit (defaults below);
 ``quantum``    an optional quantization step, applied last;
-``prefilter``  an optional low-pass the logger applied before sampling:
-               ``{type = "first-order", cutoff_hz = F}`` or
-               ``{type = "butterworth", order = N, cutoff_hz = F}``.
+``prefilter``  an optional filter the logger applied before sampling: one stage or a list of
+               stages (:mod:`modelgen.world.logger_filters`), e.g.
+               ``{type = "butterworth", order = N, cutoff_hz = F}``,
+               ``{type = "elliptic", order = 4, cutoff_hz = 20, ripple_db = 0.5,
+               attenuation_db = 60}``, ``{type = "first-order", btype = "highpass",
+               cutoff_hz = 0.1}`` (an AC coupling) or ``{sos = [[...]], rate_hz = R}``.
 
 Default names: ``<coordinate>_<unit>`` (``z1_m``, ``theta_rad``), ``<coordinate>_d_<unit>``
 (``z_d_mps``), ``<coordinate>_dd_<unit>`` (``z_dd_mps2``), ``acc_body_<input>_mps2``,
@@ -55,6 +58,11 @@ from modelgen.errors import SpecError
 from modelgen.io.toml_file import read_toml
 from modelgen.model.vehicle import VehicleModel
 from modelgen.runtime.core import has_body_point, wheel_rows
+from modelgen.world.logger_filters import TYPES, Prefilter
+from modelgen.world.logger_filters import apply as apply_stages
+from modelgen.world.logger_filters import describe as describe_prefilter
+from modelgen.world.logger_filters import design as design_prefilter
+from modelgen.world.logger_filters import parse as parse_prefilter
 from modelgen.world.measurement import coordinate_channel, rate_channel
 
 Array = NDArray[np.float64]
@@ -66,7 +74,7 @@ DEFAULT_SIGMA = {"m": 5e-5, "rad": 5e-5, "mps": 5e-4, "radps": 5e-4, "mps2": 0.0
                  "radps2": 0.02}
 DEFL_SIGMA = 5e-5
 LASER_SIGMA = 1e-4
-PREFILTERS = ("first-order", "butterworth")
+PREFILTERS = TYPES
 _ACC_SUFFIX = {"m": "mps2", "rad": "radps2"}
 _KEYS = ("name", "kind", "of", "at", "sigma", "quantum", "prefilter", "for_each")
 _OPERATORS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
@@ -91,8 +99,8 @@ class Channel:
         Noise standard deviation (SI units of the channel).
     quantum : float
         Quantization step (0: none).
-    prefilter : tuple or None
-        ``("first-order", cutoff_hz)`` or ``("butterworth", cutoff_hz, order)``.
+    prefilter : tuple of Stage or None
+        The logger's filter stages, in order (:mod:`modelgen.world.logger_filters`).
     """
 
     name: str
@@ -101,7 +109,7 @@ class Channel:
     at: str | Point | None
     sigma: float
     quantum: float = 0.0
-    prefilter: tuple[Any, ...] | None = None
+    prefilter: Prefilter | None = None
 
     @property
     def at_point(self) -> bool:
@@ -119,9 +127,7 @@ class Channel:
         if self.quantum:
             out["quantum"] = self.quantum
         if self.prefilter:
-            out["prefilter"] = {"type": self.prefilter[0], "cutoff_hz": self.prefilter[1],
-                                **({"order": self.prefilter[2]} if len(self.prefilter) > 2
-                                   else {})}
+            out["prefilter"] = describe_prefilter(self.prefilter)
         return out
 
 
@@ -196,25 +202,6 @@ def _number(value: object, key: str, where: str, positive: bool = False) -> floa
     return float(value)
 
 
-def _prefilter(value: object, where: str) -> tuple[Any, ...] | None:
-    if value is None:
-        return None
-    if not isinstance(value, Mapping):
-        raise SpecError(f"{where}: prefilter must be a table {{type, cutoff_hz[, order]}}, got "
-                        f"{value!r}")
-    unknown = sorted(set(value) - {"type", "cutoff_hz", "order"})
-    if unknown or value.get("type") not in PREFILTERS:
-        raise SpecError(f"{where}: prefilter must be {{type = one of {', '.join(PREFILTERS)}, "
-                        f"cutoff_hz = F[, order = N]}}, got {dict(value)}")
-    cutoff = _number(value.get("cutoff_hz"), "prefilter cutoff_hz", where, positive=True)
-    if value["type"] == "first-order":
-        return ("first-order", cutoff)
-    order = value.get("order", 2)
-    if isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= 8:
-        raise SpecError(f"{where}: prefilter order must be an integer 1..8, got {order!r}")
-    return ("butterworth", cutoff, order)
-
-
 def make_channel(model: VehicleModel, description: Mapping[str, Any], where: str = "") -> Channel:
     """A checked :class:`Channel` from a description table (SpecError naming the key)."""
     where = where or f"{model.name} sensor channel {dict(description)}"
@@ -256,7 +243,7 @@ def make_channel(model: VehicleModel, description: Mapping[str, Any], where: str
     sigma = _number(ch.get("sigma", _default_sigma(kind, suffix)), "sigma", where)
     quantum = _number(ch.get("quantum", 0.0), "quantum", where)
     return Channel(name, kind, ch.get("of") if kind != "laser" else None, ch.get("at"), sigma,
-                   quantum, _prefilter(ch.get("prefilter"), where))
+                   quantum, parse_prefilter(ch.get("prefilter"), where))
 
 
 def expand(model: VehicleModel, tables: Sequence[Mapping[str, Any]], where: str
@@ -416,24 +403,16 @@ def clean_signal(model: VehicleModel, channel: Channel, truth: Any,
         channel.kind][:, i]
 
 
-def prefilter_sos(prefilter: tuple[Any, ...], dt: float) -> Array:
-    """The discrete (bilinear, pre-warped) second-order sections of a channel's pre-filter."""
-    from scipy.signal import butter
-
-    cutoff = prefilter[1]
-    if not cutoff < 0.5 / dt:
-        raise SpecError(f"a pre-filter cut-off of {cutoff:g} Hz is at or above the Nyquist "
-                        f"frequency {0.5 / dt:g} Hz of the sampling")
-    order = 1 if prefilter[0] == "first-order" else int(prefilter[2])
-    return butter(order, cutoff, fs=1.0 / dt, output="sos")
+def prefilter_sos(prefilter: Prefilter, dt: float) -> Array:
+    """The second-order sections (n, 6) of a channel's pre-filter stages at the sample time dt
+    (:func:`modelgen.world.logger_filters.design`)."""
+    return design_prefilter(prefilter, dt)
 
 
-def apply_prefilter(signal: Array, prefilter: tuple[Any, ...], dt: float) -> Array:
-    """The logger's pre-filter applied causally, from rest at the first sample's value."""
-    from scipy.signal import sosfilt, sosfilt_zi
-
-    sos = prefilter_sos(prefilter, dt)
-    return sosfilt(sos, signal, zi=sosfilt_zi(sos) * signal[0])[0]
+def apply_prefilter(signal: Array, prefilter: Prefilter, dt: float) -> Array:
+    """The logger's pre-filter stages applied causally, in order, from rest at the first
+    sample's value (:func:`modelgen.world.logger_filters.apply`)."""
+    return apply_stages(signal, prefilter, dt)
 
 
 def measure(

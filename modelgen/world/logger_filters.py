@@ -1,0 +1,386 @@
+"""A logger's filters as data: the stages of a channel's ``prefilter`` (docs/sensors.md).
+
+A channel's ``prefilter`` is one table or a list of tables (stages), applied in order:
+
+``type``            ``first-order``, ``butterworth``, ``chebyshev1``, ``chebyshev2`` or
+                    ``elliptic`` (scipy.signal's ``butter``, ``cheby1``, ``cheby2``, ``ellip``);
+``btype``           ``lowpass`` (default), ``highpass`` or ``bandpass``;
+``order``           1..8 (default 2; a ``first-order`` stage is 1);
+``cutoff_hz``       a number, or ``[lo, hi]`` for a ``bandpass`` (Hz);
+``ripple_db``       pass-band ripple (dB) of ``chebyshev1`` and ``elliptic``;
+``attenuation_db``  stop-band attenuation (dB) of ``chebyshev2`` and ``elliptic``;
+
+or ``{sos = [[b0, b1, b2, a0, a1, a2], ...], rate_hz = R}``: second-order sections at the
+logger's rate R (normalized to a0 = 1; every section's poles inside the unit circle).
+
+Every stage becomes second-order sections at the file's rate (:func:`design`: the bilinear,
+pre-warped designs of scipy.signal; ``sos`` as given, refused when R is not the file's rate
+within the time base's tolerance). The simulator applies the cascade causally, from rest at the
+first sample's value (:func:`apply`). The preprocessing undoes it offline (:func:`compensate`):
+the cascade run again backward in time removes its phase exactly (the pair has zero phase and
+the gain |H|^2); when a stage has pass-band ripple (``chebyshev1``, ``elliptic``) or is a high-
+or band-pass (an AC coupling), the remaining gain is divided out, 1 / |H|^2, wherever
+|H|^2 >= 1/2 (the cascade's half-power band), and tapered as 4 |H|^2 below that (continuous,
+never amplifying more than x2), so the pass band comes back at unit gain. A plain first-order
+or Butterworth low-pass keeps the gain |H|^2 (maximally flat, -6 dB at its cut-off), as before
+stages existed. What lies outside the half-power band [f_lo, f_hi] is lost for good
+(:func:`half_power_band`): at speed v, waves longer than v / f_lo (a high-pass) and shorter
+than v / f_hi (a low-pass).
+
+Runtime-safe: NumPy and SciPy only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from modelgen.errors import SpecError
+
+Array = NDArray[np.float64]
+TYPES = ("first-order", "butterworth", "chebyshev1", "chebyshev2", "elliptic")
+BTYPES = ("lowpass", "highpass", "bandpass")
+#: Keys a stage of each type takes beyond ``type``, ``btype``, ``order`` and ``cutoff_hz``.
+_EXTRA = {"first-order": (), "butterworth": (), "chebyshev1": ("ripple_db",),
+          "chebyshev2": ("attenuation_db",), "elliptic": ("ripple_db", "attenuation_db")}
+_FORM = ("{type = first-order | butterworth | chebyshev1 | chebyshev2 | elliptic, "
+         "btype = lowpass | highpass | bandpass, order = 1..8, cutoff_hz = F or [lo, hi], "
+         "ripple_db, attenuation_db} or {sos = [[b0, b1, b2, a0, a1, a2], ...], rate_hz = R}")
+#: The compensated gain is 1 where the cascade's |H|^2 is at least this (its half-power band).
+HALF_POWER = 0.5
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage of a logger's filter (module doc).
+
+    Attributes
+    ----------
+    type : str
+        One of :data:`TYPES`, or ``"sos"``.
+    btype : str
+        ``lowpass``, ``highpass`` or ``bandpass`` (``"sos"``: ``""``).
+    order : int
+    cutoff_hz : tuple of float
+        One cut-off (Hz), two for a band-pass.
+    ripple_db, attenuation_db : float or None
+    sos : tuple of 6-tuples or None
+        The sections of an ``sos`` stage, normalized to a0 = 1.
+    rate_hz : float or None
+        The rate the ``sos`` sections were designed at.
+    where : str
+        Where the stage was described (errors name it); not part of the stage's identity.
+    """
+
+    type: str
+    btype: str = "lowpass"
+    order: int = 1
+    cutoff_hz: tuple[float, ...] = ()
+    ripple_db: float | None = None
+    attenuation_db: float | None = None
+    sos: tuple[tuple[float, ...], ...] | None = None
+    rate_hz: float | None = None
+    where: str = field(default="", compare=False, repr=False)
+
+    @property
+    def gain_corrected(self) -> bool:
+        """Whether :func:`compensate` also divides out this stage's pass-band gain."""
+        return self.type in ("chebyshev1", "elliptic", "sos") or self.btype != "lowpass"
+
+    def description(self) -> dict[str, Any]:
+        """The stage as a table of the sensor-file schema (plain data; parses back equal)."""
+        if self.type == "sos":
+            return {"sos": [list(s) for s in self.sos or ()], "rate_hz": self.rate_hz}
+        cutoff: Any = list(self.cutoff_hz) if self.btype == "bandpass" else self.cutoff_hz[0]
+        out: dict[str, Any] = {"type": self.type}
+        if self.btype != "lowpass":
+            out["btype"] = self.btype
+        out["cutoff_hz"] = cutoff
+        if self.type != "first-order":
+            out["order"] = self.order
+        if self.ripple_db is not None:
+            out["ripple_db"] = self.ripple_db
+        if self.attenuation_db is not None:
+            out["attenuation_db"] = self.attenuation_db
+        return out
+
+
+Prefilter = tuple[Stage, ...]
+
+
+def _positive(value: object, key: str, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or \
+            not (np.isfinite(value) and value > 0):
+        raise SpecError(f"{where}: prefilter {key} must be a number > 0, got {value!r}")
+    return float(value)
+
+
+def parse(value: object, where: str) -> Prefilter | None:
+    """The stages of a channel's ``prefilter`` value (a table or a list of tables), checked.
+
+    Parameters
+    ----------
+    value : mapping, sequence of mappings or None
+    where : str
+        The sensor file and channel (``"s.toml channel 0"``); errors add the stage and key.
+
+    Raises
+    ------
+    SpecError
+        Naming ``where``, the stage, the key and the valid values.
+    """
+    if value is None:
+        return None
+    if isinstance(value, Mapping):
+        return (_stage(value, where),)
+    if isinstance(value, Sequence) and not isinstance(value, str) and value:
+        return tuple(_stage(v, f"{where} prefilter[{i}]") for i, v in enumerate(value))
+    raise SpecError(f"{where}: prefilter must be a table or a list of tables {_FORM}, "
+                    f"got {value!r}")
+
+
+def _stage(value: object, where: str) -> Stage:
+    if not isinstance(value, Mapping):
+        raise SpecError(f"{where}: a prefilter stage must be a table {_FORM}, got {value!r}")
+    if "sos" in value:
+        return _sos_stage(value, where)
+    kind = value.get("type")
+    if kind not in TYPES:
+        raise SpecError(f"{where}: prefilter type must be one of {', '.join(TYPES)} (or give "
+                        f"sos = [[b0, b1, b2, a0, a1, a2], ...] and rate_hz), got {kind!r}")
+    allowed = {"type", "btype", "order", "cutoff_hz", *_EXTRA[kind]}
+    unknown = sorted(set(value) - allowed)
+    if unknown:
+        raise SpecError(f"{where}: prefilter key(s) {unknown} do not apply to a {kind} stage; "
+                        f"valid: {', '.join(sorted(allowed))}")
+    btype = value.get("btype", "lowpass")
+    if btype not in BTYPES:
+        raise SpecError(f"{where}: prefilter btype must be one of {', '.join(BTYPES)}, "
+                        f"got {btype!r}")
+    order = value.get("order", 1 if kind == "first-order" else 2)
+    if isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= 8 or \
+            (kind == "first-order" and order != 1):
+        valid = "1 (or omitted)" if kind == "first-order" else "an integer 1..8"
+        raise SpecError(f"{where}: prefilter order of a {kind} stage must be {valid}, "
+                        f"got {order!r}")
+    cutoff = value.get("cutoff_hz")
+    if btype == "bandpass":
+        if not isinstance(cutoff, Sequence) or isinstance(cutoff, str) or len(cutoff) != 2:
+            raise SpecError(f"{where}: prefilter cutoff_hz of a bandpass must be [lo, hi] "
+                            f"(Hz), got {cutoff!r}")
+        cut = tuple(_positive(c, "cutoff_hz", where) for c in cutoff)
+        if not cut[0] < cut[1]:
+            raise SpecError(f"{where}: prefilter cutoff_hz [lo, hi] needs lo < hi, "
+                            f"got {list(cutoff)}")
+    else:
+        cut = (_positive(cutoff, "cutoff_hz", where),)
+    extra = {}
+    for key in _EXTRA[kind]:
+        if key not in value:
+            raise SpecError(f"{where}: a {kind} prefilter needs {' and '.join(_EXTRA[kind])} "
+                            f"(dB); {key} is missing")
+        extra[key] = _positive(value[key], key, where)
+    if kind == "elliptic" and not extra["attenuation_db"] > extra["ripple_db"]:
+        raise SpecError(f"{where}: an elliptic prefilter's attenuation_db must exceed its "
+                        f"ripple_db, got {extra['attenuation_db']:g} <= {extra['ripple_db']:g}")
+    return Stage(kind, btype, order, cut, extra.get("ripple_db"), extra.get("attenuation_db"),
+                 where=where)
+
+
+def _sos_stage(value: Mapping[str, Any], where: str) -> Stage:
+    unknown = sorted(set(value) - {"sos", "rate_hz", "type"})
+    if unknown or value.get("type", "sos") != "sos":
+        raise SpecError(f"{where}: an sos prefilter is {{sos = [[b0, b1, b2, a0, a1, a2], ...], "
+                        f"rate_hz = R}}, got the key(s) {sorted(value)}")
+    rows = value["sos"]
+    ok = isinstance(rows, Sequence) and not isinstance(rows, str) and len(rows) > 0 and all(
+        isinstance(r, Sequence) and not isinstance(r, str) and len(r) == 6 and all(
+            isinstance(c, int | float) and not isinstance(c, bool) and np.isfinite(c)
+            for c in r) for r in rows)
+    if not ok:
+        raise SpecError(f"{where}: prefilter sos must be a list of sections [b0, b1, b2, a0, "
+                        f"a1, a2] of finite numbers, got {rows!r}")
+    rate = _positive(value.get("rate_hz"), "rate_hz", where)
+    sections = []
+    for i, r in enumerate(rows):
+        row = np.array(r, dtype=float)
+        if row[3] == 0:
+            raise SpecError(f"{where}: prefilter sos[{i}] has a0 = 0; a section is "
+                            "[b0, b1, b2, a0, a1, a2] with a0 != 0")
+        row /= row[3]
+        poles = np.roots(row[3:])
+        if poles.size and not np.all(np.abs(poles) < 1.0):
+            raise SpecError(f"{where}: prefilter sos[{i}] is unstable (pole radius "
+                            f"{np.abs(poles).max():.6g} >= 1); every section's poles must lie "
+                            "inside the unit circle")
+        sections.append(tuple(float(c) for c in row))
+    return Stage("sos", "", 2 * len(sections), (), sos=tuple(sections), rate_hz=rate,
+                 where=where)
+
+
+def describe(stages: Prefilter) -> dict[str, Any] | list[dict[str, Any]]:
+    """The ``prefilter`` value of a sensor file for ``stages``: one table for one stage (as the
+    two forms before stages existed), else a list."""
+    tables = [s.description() for s in stages]
+    return tables[0] if len(tables) == 1 else tables
+
+
+def design(stages: Prefilter, dt: float, tolerance_s: float | None = None) -> Array:
+    """The cascade's second-order sections (n, 6) at the sample time ``dt`` (s).
+
+    Parameters
+    ----------
+    stages : tuple of Stage
+    dt : float
+        The file's sample time (s).
+    tolerance_s : float, optional
+        How far 1 / rate_hz of an ``sos`` stage may differ from ``dt`` (s); default the time
+        base's: 0.5 us + 0.1 % of the step.
+
+    Raises
+    ------
+    SpecError
+        A cut-off at or above the Nyquist frequency; an ``sos`` stage designed at another rate.
+    """
+    from scipy.signal import butter, cheby1, cheby2, ellip
+
+    fs = 1.0 / dt
+    tol = 0.5e-6 + 1e-3 * dt if tolerance_s is None else float(tolerance_s)
+    parts = []
+    for s in stages:
+        if s.type == "sos":
+            assert s.rate_hz is not None and s.sos is not None
+            if abs(1.0 / s.rate_hz - dt) > tol:
+                raise SpecError(f"{s.where}: prefilter rate_hz = {s.rate_hz:g} differs from the "
+                                f"file's rate {fs:.6g} Hz (step {dt:.9g} s, tolerance "
+                                f"{tol:.3g} s); give the sections at the file's rate")
+            parts.append(np.array(s.sos, dtype=float))
+            continue
+        if not max(s.cutoff_hz) < 0.5 * fs:
+            raise SpecError(f"{s.where}: a pre-filter cut-off of {max(s.cutoff_hz):g} Hz is at "
+                            f"or above the Nyquist frequency {0.5 * fs:g} Hz of the sampling")
+        wn = s.cutoff_hz[0] if len(s.cutoff_hz) == 1 else list(s.cutoff_hz)
+        if s.type in ("first-order", "butterworth"):
+            sos = butter(s.order, wn, btype=s.btype, fs=fs, output="sos")
+        elif s.type == "chebyshev1":
+            sos = cheby1(s.order, s.ripple_db, wn, btype=s.btype, fs=fs, output="sos")
+        elif s.type == "chebyshev2":
+            sos = cheby2(s.order, s.attenuation_db, wn, btype=s.btype, fs=fs, output="sos")
+        else:
+            sos = ellip(s.order, s.ripple_db, s.attenuation_db, wn, btype=s.btype, fs=fs,
+                        output="sos")
+        parts.append(sos)
+    return parts[0] if len(parts) == 1 else np.vstack(parts)
+
+
+def apply(signal: Array, stages: Prefilter, dt: float) -> Array:
+    """The stages applied causally, in order, from rest at the first sample's value: (N,)."""
+    from scipy.signal import sosfilt, sosfilt_zi
+
+    sos = design(stages, dt)
+    return sosfilt(sos, signal, zi=sosfilt_zi(sos) * signal[0])[0]
+
+
+def gain_corrected(stages: Prefilter) -> bool:
+    """Whether :func:`compensate` divides out the pass-band gain (module doc)."""
+    return any(s.gain_corrected for s in stages)
+
+
+def compensate(values: Array, stages: Prefilter, dt: float) -> Array:
+    """A pre-filtered channel (N,) with the stages' phase removed, offline (module doc).
+
+    The cascade runs again backward in time (zero phase, gain |H|^2); when
+    :func:`gain_corrected`, the gain is then divided out in the frequency domain over the
+    record extended at both ends by point reflection (three periods of the lowest cut-off, at
+    most the record's length): unit gain where |H|^2 >= 1/2, 4 |H|^2 below.
+    """
+    from scipy.signal import sosfilt, sosfilt_zi
+
+    sos = design(stages, dt)
+    reverse = values[::-1]
+    out = sosfilt(sos, reverse, zi=sosfilt_zi(sos) * reverse[0])[0][::-1]
+    if not gain_corrected(stages):
+        return out
+    return _gain_divided(out, sos, dt, _lowest_frequency(stages, sos, dt))
+
+
+def _lowest_frequency(stages: Prefilter, sos: Array, dt: float) -> float:
+    cutoffs = [c for s in stages for c in s.cutoff_hz]
+    lo, _ = half_power_band(stages, dt, sos)
+    return min([*cutoffs, *([lo] if lo else [])]) if cutoffs or lo else 0.5 / dt
+
+
+def _gain_divided(x: Array, sos: Array, dt: float, f_low: float) -> Array:
+    from scipy.fft import irfft, next_fast_len, rfft, rfftfreq
+    from scipy.signal import sosfreqz
+
+    n = len(x)
+    pad = int(min(n - 1, np.ceil(3.0 / (f_low * dt))))
+    head = 2.0 * x[0] - x[pad:0:-1]
+    tail = 2.0 * x[-1] - x[-2:-pad - 2:-1]
+    ext = np.concatenate([head, x, tail])
+    nfft = next_fast_len(len(ext), real=True)
+    freqs = rfftfreq(nfft, dt)
+    _, h = sosfreqz(sos, worN=freqs, fs=1.0 / dt)
+    power = np.abs(h) ** 2
+    with np.errstate(divide="ignore"):
+        gain = np.where(power >= HALF_POWER, 1.0 / np.maximum(power, HALF_POWER),
+                        power / HALF_POWER ** 2)
+    return irfft(rfft(ext, nfft) * gain, nfft)[pad:pad + n]
+
+
+def half_power_band(stages: Prefilter, dt: float, sos: Array | None = None
+                    ) -> tuple[float | None, float | None]:
+    """The cascade's half-power band (Hz): the lowest and highest frequency where
+    |H|^2 >= 1/2; None where it reaches 0 Hz (no high-pass) or the Nyquist frequency (no
+    low-pass). Below f_lo and above f_hi :func:`compensate` cannot restore the signal."""
+    from scipy.optimize import brentq
+    from scipy.signal import sosfreqz
+
+    sos = design(stages, dt) if sos is None else sos
+    fs = 1.0 / dt
+    grid = np.geomspace(1e-6 * fs, 0.5 * fs, 4000)
+
+    def excess(f: float) -> float:
+        return float(np.abs(sosfreqz(sos, worN=[f], fs=fs)[1][0]) ** 2 - HALF_POWER)
+
+    power = np.abs(sosfreqz(sos, worN=grid, fs=fs)[1]) ** 2
+    inside = np.flatnonzero(power >= HALF_POWER)
+    if not inside.size:
+        raise SpecError(f"{stages[0].where}: the prefilter passes no frequency at half power "
+                        f"(|H|^2 < 1/2 everywhere below the Nyquist frequency {0.5 * fs:g} Hz)")
+    i, j = int(inside[0]), int(inside[-1])
+    lo = None if i == 0 else brentq(excess, grid[i - 1], grid[i])
+    hi = None if j == len(grid) - 1 else brentq(excess, grid[j], grid[j + 1])
+    return lo, hi
+
+
+def lost_waves(stages: Prefilter, dt: float, speed: float) -> dict[str, Any]:
+    """What the preprocessing cannot undo, as plain data for an estimate's ``sensors`` record.
+
+    Returns
+    -------
+    dict
+        ``stages`` (the description), ``compensated`` (``"phase"`` or
+        ``"phase and pass-band gain"``), ``lost_below_hz``/``longest_wave_m`` (a high-pass:
+        waves longer than speed / f_lo lose energy) and ``lost_above_hz``/``shortest_wave_m``
+        (a low-pass: waves shorter than speed / f_hi), each present only when it applies;
+        ``speed`` in m/s.
+    """
+    lo, hi = half_power_band(stages, dt)
+    out: dict[str, Any] = {"stages": describe(stages),
+                           "compensated": "phase and pass-band gain" if gain_corrected(stages)
+                           else "phase"}
+    if lo is not None:
+        out["lost_below_hz"] = float(lo)
+        if speed > 0:
+            out["longest_wave_m"] = float(speed / lo)
+    if hi is not None:
+        out["lost_above_hz"] = float(hi)
+        if speed > 0:
+            out["shortest_wave_m"] = float(speed / hi)
+    return out
