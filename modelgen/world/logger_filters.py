@@ -16,16 +16,26 @@ logger's rate R (normalized to a0 = 1; every section's poles inside the unit cir
 Every stage becomes second-order sections at the file's rate (:func:`design`: the bilinear,
 pre-warped designs of scipy.signal; ``sos`` as given, refused when R is not the file's rate
 within the time base's tolerance). The simulator applies the cascade causally, from rest at the
-first sample's value (:func:`apply`). The preprocessing undoes it offline (:func:`compensate`):
-the cascade run again backward in time removes its phase exactly (the pair has zero phase and
-the gain |H|^2); when a stage has pass-band ripple (``chebyshev1``, ``elliptic``) or is a high-
-or band-pass (an AC coupling), the remaining gain is divided out, 1 / |H|^2, wherever
-|H|^2 >= 1/2 (the cascade's half-power band), and tapered as 4 |H|^2 below that (continuous,
-never amplifying more than x2), so the pass band comes back at unit gain. A plain first-order
-or Butterworth low-pass keeps the gain |H|^2 (maximally flat, -6 dB at its cut-off), as before
-stages existed. What lies outside the half-power band [f_lo, f_hi] is lost for good
-(:func:`half_power_band`): at speed v, waves longer than v / f_lo (a high-pass) and shorter
-than v / f_hi (a low-pass).
+first sample's value (:func:`apply`). The preprocessing undoes it offline
+(:func:`compensate`), stage by stage (:attr:`Stage.compensation`):
+
+- ``backward``: a first-order or Butterworth low-pass runs again backward in time (as before
+  stages existed): the pair has zero phase and the gain |H|^2 (maximally flat, -6 dB at the
+  cut-off).
+- ``inverse``: a first-order, Butterworth or Chebyshev I high-pass (an AC coupling; every zero
+  at z = 1) goes through its causal inverse, its integrators made leaky at
+  f_c * 1000^(-1/order), and the mean removed: exact in phase and gain above the leak, causal
+  (no end effect at the record's end), the noise below f_c amplified as the signal is.
+- ``zero-phase``: every other stage (ripple: ``chebyshev1`` low-pass, ``elliptic``; a
+  ``chebyshev2``; a band-pass; ``sos``) is inverted in the frequency domain, conj(H) T(|H|^2) /
+  |H|^2 with T a smooth step from 0 to 1 through 1/2 at |H|^2 = 1/2 (:func:`_target`): zero
+  phase, unit gain (ripple removed, to 1e-4) in the half-power band, never amplifying by more
+  than 1.23. It looks ahead and behind by about a period of the lowest cut-off: within that of
+  the record's ends it is approximate.
+
+What lies outside the cascade's half-power band [f_lo, f_hi] is lost for good
+(:func:`half_power_band`, :func:`lost_waves`): at speed v, waves longer than v / f_lo (a
+high-pass) and shorter than v / f_hi (a low-pass).
 
 Runtime-safe: NumPy and SciPy only.
 """
@@ -52,6 +62,7 @@ _FORM = ("{type = first-order | butterworth | chebyshev1 | chebyshev2 | elliptic
          "ripple_db, attenuation_db} or {sos = [[b0, b1, b2, a0, a1, a2], ...], rate_hz = R}")
 #: The compensated gain is 1 where the cascade's |H|^2 is at least this (its half-power band).
 HALF_POWER = 0.5
+_STEEPNESS = 16
 
 
 @dataclass(frozen=True)
@@ -87,9 +98,17 @@ class Stage:
     where: str = field(default="", compare=False, repr=False)
 
     @property
-    def gain_corrected(self) -> bool:
-        """Whether :func:`compensate` also divides out this stage's pass-band gain."""
-        return self.type in ("chebyshev1", "elliptic", "sos") or self.btype != "lowpass"
+    def compensation(self) -> str:
+        """How :func:`compensate` undoes the stage: ``backward`` (a first-order or Butterworth
+        low-pass: run again backward, zero phase, gain |H|^2), ``inverse`` (a first-order,
+        Butterworth or Chebyshev I high-pass: its causal, leaky inverse) or ``zero-phase``
+        (the rest: inverted in the frequency domain within its half-power band)."""
+        if self.btype == "lowpass" and self.type in ("first-order", "butterworth"):
+            return "backward"
+        if self.btype == "highpass" and self.type in ("first-order", "butterworth",
+                                                      "chebyshev1"):
+            return "inverse"
+        return "zero-phase"
 
     def description(self) -> dict[str, Any]:
         """The stage as a table of the sensor-file schema (plain data; parses back equal)."""
@@ -285,27 +304,59 @@ def apply(signal: Array, stages: Prefilter, dt: float) -> Array:
     return sosfilt(sos, signal, zi=sosfilt_zi(sos) * signal[0])[0]
 
 
-def gain_corrected(stages: Prefilter) -> bool:
-    """Whether :func:`compensate` divides out the pass-band gain (module doc)."""
-    return any(s.gain_corrected for s in stages)
-
-
 def compensate(values: Array, stages: Prefilter, dt: float) -> Array:
     """A pre-filtered channel (N,) with the stages' phase removed, offline (module doc).
 
-    The cascade runs again backward in time (zero phase, gain |H|^2); when
-    :func:`gain_corrected`, the gain is then divided out in the frequency domain over the
-    record extended at both ends by point reflection (three periods of the lowest cut-off, at
-    most the record's length): unit gain where |H|^2 >= 1/2, 4 |H|^2 below.
+    Each stage by its :attr:`Stage.compensation` (the stages commute, being linear and
+    time-invariant): ``backward`` stages run again backward in time, from rest at the last
+    sample's value (zero phase, gain |H|^2); ``inverse`` stages (a first-order, Butterworth or
+    Chebyshev I high-pass: every zero at z = 1) through their causal inverse with the
+    integrators 1 / (1 - z^-1) made leaky at f_c * 1000^(-1/order) (:data:`LEAK`), its mean
+    removed (0 Hz is lost; the high-pass's state at the start is unknown); the rest
+    (``zero-phase``) together in the frequency domain, over the record mirrored at both ends
+    (three periods of their lowest cut-off, at most the record's length): conj(H) T(|H|^2) /
+    |H|^2, T of :func:`_target` (unit gain and zero phase in their half-power band).
     """
     from scipy.signal import sosfilt, sosfilt_zi
 
-    sos = design(stages, dt)
-    reverse = values[::-1]
-    out = sosfilt(sos, reverse, zi=sosfilt_zi(sos) * reverse[0])[0][::-1]
-    if not gain_corrected(stages):
-        return out
-    return _gain_divided(out, sos, dt, _lowest_frequency(stages, sos, dt))
+    out = np.asarray(values, dtype=np.float64)
+    for s in stages:
+        if s.compensation == "inverse":
+            inv = _leaky_inverse(design((s,), dt), dt, min(s.cutoff_hz), s.order)
+            out = sosfilt(inv, out, zi=sosfilt_zi(inv) * out[0])[0]
+            # its 0 Hz is lost for good, and the inverse's start (the high-pass's unknown
+            # state when the record began) leaves an offset (slowly leaking away): the mean
+            # is removed (a least-squares line would also take the long waves' share)
+            out = out - np.mean(out)
+    back = tuple(s for s in stages if s.compensation == "backward")
+    if back:
+        sos = design(back, dt)
+        reverse = out[::-1]
+        out = sosfilt(sos, reverse, zi=sosfilt_zi(sos) * reverse[0])[0][::-1]
+    rest = tuple(s for s in stages if s.compensation == "zero-phase")
+    if rest:
+        sos = design(rest, dt)
+        out = _inverted(out, sos, dt, _lowest_frequency(rest, sos, dt))
+    return out
+
+
+#: The leak of an ``inverse`` stage's integrators: its compensated gain at 0 Hz.
+LEAK = 1000.0
+
+
+def _leaky_inverse(sos: Array, dt: float, cutoff: float, order: int) -> Array:
+    """The causal inverse of a high-pass whose zeros all lie at z = 1, each zero moved to
+    z = rho = exp(-2 pi f_leak dt), f_leak = cutoff * LEAK^(-1/order): (n, 6) sections, stable
+    (the high-pass's poles become zeros; its zeros, leaky, the poles)."""
+    rho = float(np.exp(-2.0 * np.pi * cutoff * LEAK ** (-1.0 / order) * dt))
+    out = []
+    for b0, _b1, b2, _, a1, a2 in sos:
+        # the numerator is b0 (1 - z^-1)^m, m = 1 (b2 = 0) or 2
+        m = 1 if abs(b2) <= 1e-12 * abs(b0) else 2
+        leaky = b0 * np.poly(np.full(m, rho))
+        den = np.concatenate([leaky, np.zeros(3 - len(leaky))])
+        out.append(np.concatenate([np.array([1.0, a1, a2]) / den[0], den / den[0]]))
+    return np.array(out)
 
 
 def _lowest_frequency(stages: Prefilter, sos: Array, dt: float) -> float:
@@ -314,23 +365,32 @@ def _lowest_frequency(stages: Prefilter, sos: Array, dt: float) -> float:
     return min([*cutoffs, *([lo] if lo else [])]) if cutoffs or lo else 0.5 / dt
 
 
-def _gain_divided(x: Array, sos: Array, dt: float, f_low: float) -> Array:
+def _target(power: Array) -> Array:
+    """The compensated gain as a function of the stages' power gain p = |H|^2: a smooth
+    (analytic) step T(p) = (1 + q) p^16 / (p^16 + q), q = 2^-16: 1 at p = 1, 1/2 at p = 1/2,
+    within 1e-4 of 1 for p >= 0.89 (0.5 dB of ripple), below 2e-5 for p <= 1/4; T / |H| peaks
+    at 1.23 (p = 0.62). A sharp cap would give the inverse slowly decaying tails in time."""
+    q = HALF_POWER ** _STEEPNESS
+    p = power ** _STEEPNESS
+    return (1.0 + q) * p / (p + q)
+
+
+def _inverted(x: Array, sos: Array, dt: float, f_low: float) -> Array:
     from scipy.fft import irfft, next_fast_len, rfft, rfftfreq
     from scipy.signal import sosfreqz
 
     n = len(x)
     pad = int(min(n - 1, np.ceil(3.0 / (f_low * dt))))
-    head = 2.0 * x[0] - x[pad:0:-1]
-    tail = 2.0 * x[-1] - x[-2:-pad - 2:-1]
+    # a mirror, not a point reflection: a point reflection shifts the extension's mean by
+    # twice the end value, a step whose in-band part the inverted high-pass integrates
+    head = x[pad:0:-1]
+    tail = x[-2:-pad - 2:-1]
     ext = np.concatenate([head, x, tail])
     nfft = next_fast_len(len(ext), real=True)
-    freqs = rfftfreq(nfft, dt)
-    _, h = sosfreqz(sos, worN=freqs, fs=1.0 / dt)
+    _, h = sosfreqz(sos, worN=rfftfreq(nfft, dt), fs=1.0 / dt)
     power = np.abs(h) ** 2
-    with np.errstate(divide="ignore"):
-        gain = np.where(power >= HALF_POWER, 1.0 / np.maximum(power, HALF_POWER),
-                        power / HALF_POWER ** 2)
-    return irfft(rfft(ext, nfft) * gain, nfft)[pad:pad + n]
+    factor = np.conj(h) * _target(power) / np.maximum(power, np.finfo(float).tiny)
+    return irfft(rfft(ext, nfft) * factor, nfft)[pad:pad + n]
 
 
 def half_power_band(stages: Prefilter, dt: float, sos: Array | None = None
@@ -365,16 +425,15 @@ def lost_waves(stages: Prefilter, dt: float, speed: float) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``stages`` (the description), ``compensated`` (``"phase"`` or
-        ``"phase and pass-band gain"``), ``lost_below_hz``/``longest_wave_m`` (a high-pass:
+        ``stages`` (the description), ``compensation`` (per stage, :attr:`Stage.compensation`),
+        ``lost_below_hz``/``longest_wave_m`` (a high-pass:
         waves longer than speed / f_lo lose energy) and ``lost_above_hz``/``shortest_wave_m``
         (a low-pass: waves shorter than speed / f_hi), each present only when it applies;
         ``speed`` in m/s.
     """
     lo, hi = half_power_band(stages, dt)
     out: dict[str, Any] = {"stages": describe(stages),
-                           "compensated": "phase and pass-band gain" if gain_corrected(stages)
-                           else "phase"}
+                           "compensation": [s.compensation for s in stages]}
     if lo is not None:
         out["lost_below_hz"] = float(lo)
         if speed > 0:
