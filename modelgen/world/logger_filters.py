@@ -23,8 +23,8 @@ first sample's value (:func:`apply`). The preprocessing undoes it offline
   stages existed): the pair has zero phase and the gain |H|^2 (maximally flat, -6 dB at the
   cut-off).
 - ``inverse``: a first-order, Butterworth or Chebyshev I high-pass (an AC coupling; every zero
-  at z = 1) goes through its causal inverse, its integrators made leaky at
-  f_c * 1000^(-1/order), and the mean removed: exact in phase and gain above the leak, causal
+  at z = 1) goes through its causal inverse, each integrator made leaky at
+  f_c / 1000, and the mean removed: exact in phase and gain above the leak, causal
   (no end effect at the record's end), the noise below f_c amplified as the signal is.
 - ``zero-phase``: every other stage (ripple: ``chebyshev1`` low-pass, ``elliptic``; a
   ``chebyshev2``; a band-pass; ``sos``) is inverted in the frequency domain, conj(H) T(|H|^2) /
@@ -311,7 +311,7 @@ def compensate(values: Array, stages: Prefilter, dt: float) -> Array:
     time-invariant): ``backward`` stages run again backward in time, from rest at the last
     sample's value (zero phase, gain |H|^2); ``inverse`` stages (a first-order, Butterworth or
     Chebyshev I high-pass: every zero at z = 1) through their causal inverse with the
-    integrators 1 / (1 - z^-1) made leaky at f_c * 1000^(-1/order) (:data:`LEAK`), its mean
+    integrators 1 / (1 - z^-1) made leaky at f_c / 1000 (:data:`LEAK`), its mean
     removed (0 Hz is lost; the high-pass's state at the start is unknown); the rest
     (``zero-phase``) together in the frequency domain, over the record mirrored at both ends
     (three periods of their lowest cut-off, at most the record's length): conj(H) T(|H|^2) /
@@ -322,7 +322,7 @@ def compensate(values: Array, stages: Prefilter, dt: float) -> Array:
     out = np.asarray(values, dtype=np.float64)
     for s in stages:
         if s.compensation == "inverse":
-            inv = _leaky_inverse(design((s,), dt), dt, min(s.cutoff_hz), s.order)
+            inv = _leaky_inverse(design((s,), dt), dt, min(s.cutoff_hz))
             out = sosfilt(inv, out, zi=sosfilt_zi(inv) * out[0])[0]
             # its 0 Hz is lost for good, and the inverse's start (the high-pass's unknown
             # state when the record began) leaves an offset (slowly leaking away): the mean
@@ -344,11 +344,11 @@ def compensate(values: Array, stages: Prefilter, dt: float) -> Array:
 LEAK = 1000.0
 
 
-def _leaky_inverse(sos: Array, dt: float, cutoff: float, order: int) -> Array:
+def _leaky_inverse(sos: Array, dt: float, cutoff: float) -> Array:
     """The causal inverse of a high-pass whose zeros all lie at z = 1, each zero moved to
-    z = rho = exp(-2 pi f_leak dt), f_leak = cutoff * LEAK^(-1/order): (n, 6) sections, stable
+    z = rho = exp(-2 pi f_leak dt), f_leak = cutoff / LEAK: (n, 6) sections, stable
     (the high-pass's poles become zeros; its zeros, leaky, the poles)."""
-    rho = float(np.exp(-2.0 * np.pi * cutoff * LEAK ** (-1.0 / order) * dt))
+    rho = float(np.exp(-2.0 * np.pi * cutoff / LEAK * dt))
     out = []
     for b0, _b1, b2, _, a1, a2 in sos:
         # the numerator is b0 (1 - z^-1)^m, m = 1 (b2 = 0) or 2
@@ -426,12 +426,17 @@ def lost_waves(stages: Prefilter, dt: float, speed: float) -> dict[str, Any]:
     -------
     dict
         ``stages`` (the description), ``compensation`` (per stage, :attr:`Stage.compensation`),
-        ``lost_below_hz``/``longest_wave_m`` (a high-pass:
+        ``lost_below_hz``/``longest_wave_m`` (the highest half-power corner of a high-pass stage:
         waves longer than speed / f_lo lose energy) and ``lost_above_hz``/``shortest_wave_m``
-        (a low-pass: waves shorter than speed / f_hi), each present only when it applies;
+        (the lowest of a low-pass stage: waves shorter than speed / f_hi), each present only when
+        it applies;
         ``speed`` in m/s.
     """
-    lo, hi = half_power_band(stages, dt)
+    # per stage, so that one stage's ripple does not move another's corner
+    bands = [half_power_band((s,), dt) for s in stages]
+    los = [b[0] for b in bands if b[0] is not None]
+    his = [b[1] for b in bands if b[1] is not None]
+    lo, hi = (max(los) if los else None), (min(his) if his else None)
     out: dict[str, Any] = {"stages": describe(stages),
                            "compensation": [s.compensation for s in stages]}
     if lo is not None:
