@@ -97,7 +97,9 @@ def causal_plan(meas: Any, model: VehicleModel, params: ParameterSet, reference_
                         "channel that measures them (modelgen check lists which)")
     if plan.prefiltered:
         raise SpecError(f"channels {', '.join(sorted(plan.prefiltered))} were pre-filtered by "
-                        "the logger; the ECU export reads unfiltered channels only")
+                        "the logger (their sensor file's prefilter); the causal chain reads "
+                        "unfiltered channels only (undoing a filter's phase looks ahead): "
+                        "estimate offline, or log the channels unfiltered")
     if plan.direct:
         return CausalPlan(plan.channels, plan.integrated, None, None, None)
     svf = cutoff = None
