@@ -276,3 +276,31 @@ def test_a_sections_rate_other_than_the_files_is_refused_naming_the_key(tmp_path
         scenario("quarter-car", sensors=path, length_m=20.0).simulate()
     message = str(info.value)
     assert str(path) in message and "rate_hz = 500" in message and "1000" in message, message
+
+
+def test_estimate_cli_records_the_stages_and_refuses_a_wrong_rate(tmp_path, capsys):
+    """A recording through the command line: its stages come back from the file's metadata and
+    land in the estimate's sensors record; sections at another rate, given by --sensors, are
+    refused in one line that names the sensor file and the key, and nothing is written."""
+    from modelgen.cli import main
+    from modelgen.estimation.estimate_files import load_estimate
+
+    meas_path, est_path = tmp_path / "m.csv", tmp_path / "e.csv"
+    sensors = sensor_file(tmp_path, [ELLIPTIC, AC])
+    assert main(["simulate", "--scenario", "quarter-car", "--sensors", str(sensors),
+                 "--length", "100", "--out", str(meas_path)]) == 0
+    assert main(["estimate", str(meas_path), "--out", str(est_path)]) == 0
+    record = load_estimate(est_path)[0].metadata["sensors"]
+    lost = record["prefilters"]["acc_body_wheel_mps2"]
+    assert lost["stages"] == [ELLIPTIC, AC]
+    assert lost["longest_wave_m"] == pytest.approx(20.0 / 0.1, rel=1e-6)  # 72 km/h / 0.1 Hz
+    capsys.readouterr()
+    wrong = tmp_path / "wrong.toml"
+    sos = signal.butter(2, 20.0, fs=500.0, output="sos").tolist()
+    wrong.write_text(BODY + f"prefilter = {toml_stage({'sos': sos, 'rate_hz': 500.0})}\n",
+                     encoding="utf-8")
+    out = tmp_path / "e2.csv"
+    assert main(["estimate", str(meas_path), "--sensors", str(wrong), "--out", str(out)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(wrong) in err and "rate_hz" in err, err
+    assert not out.exists()

@@ -29,7 +29,9 @@ channels leave undetermined is reconstructed through the model rows no road inpu
 zero dynamics (:class:`ZeroDynamics`: the quarter car's wheel from a body accelerometer, a
 tractor wheel whose deflection sensor failed from the body's rows), when those are stable;
 otherwise a DataError names the channels that would determine it. A channel's logger pre-filter
-loses its phase first (:func:`undo_prefilter_phase`).
+stages are undone first, offline (:func:`undo_prefilter_phase`): their phase always, their gain
+where the stage allows; what they removed for good is in the sensors record (``prefilters``,
+``longest_wave_m``, ``shortest_wave_m``).
 
 The relations are the kinematics linearized about the static equilibrium: the neglected terms
 are of third order in the angles, below 3 um for ride angles under 25 mrad on a 2 m track.
@@ -643,10 +645,11 @@ def channel_values(meas: Any, channel: Channel) -> Array:
 
 
 def undo_prefilter_phase(values: Array, prefilter: Prefilter, dt: float) -> Array:
-    """A pre-filtered channel (N,) with its filter stages' phase removed, offline: the cascade
-    run again backward in time (zero phase, gain |H|^2), and for stages with pass-band ripple
-    or a high-pass the gain divided out in their half-power band
-    (:func:`modelgen.world.logger_filters.compensate`)."""
+    """A pre-filtered channel (N,) with its filter stages undone, offline
+    (:func:`modelgen.world.logger_filters.compensate`): a first-order or Butterworth low-pass
+    run again backward (zero phase, gain |H|^2, as before stages existed), a high-pass (AC
+    coupling) through its causal leaky inverse, any other stage inverted zero-phase within its
+    half-power band."""
     return compensate(values, prefilter, dt)
 
 

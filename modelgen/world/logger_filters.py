@@ -200,8 +200,8 @@ def _stage(value: object, where: str) -> Stage:
     extra = {}
     for key in _EXTRA[kind]:
         if key not in value:
-            raise SpecError(f"{where}: a {kind} prefilter needs {' and '.join(_EXTRA[kind])} "
-                            f"(dB); {key} is missing")
+            raise SpecError(f"{where}: a prefilter of type {kind} needs "
+                            f"{' and '.join(_EXTRA[kind])} (dB); {key} is missing")
         extra[key] = _positive(value[key], key, where)
     if kind == "elliptic" and not extra["attenuation_db"] > extra["ripple_db"]:
         raise SpecError(f"{where}: an elliptic prefilter's attenuation_db must exceed its "

@@ -496,6 +496,10 @@ def describe_channels(meas: Any, model: VehicleModel, sensors: str | Path | Sens
                         f"({', '.join(c.name for c in suite)}) is a column of the measurement "
                         f"(columns: {', '.join(meas.channels) or 'none'}); name each [[channel]]"
                         " after its column")
+    for c in suite:
+        if c.prefilter and c.name in meas.channels:
+            # at the file's rate now, so that an error names the sensor file, not the metadata
+            design_prefilter(c.prefilter, meas.dt)
     meta = dict(meas.metadata)
     stated = meta.get("noise_sigma")
     sigmas = dict(stated) if isinstance(stated, Mapping) else {}

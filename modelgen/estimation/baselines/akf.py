@@ -33,8 +33,9 @@ tyre, an acceleration (of a coordinate, of the body point above a tyre or at a b
 Jacobian row J times the acceleration rows of F, q'' = F_acc x + M^-1 D w; the road noise fed
 through (J M^-1 D w, white) and the model noise are added to that channel's variance as their
 sampled equivalents q_w |J M^-1 D|^2 / dt and model_noise^2 |J|^2 / dt (their correlation with
-the process noise is neglected). Pre-filtered channels lose their filter's phase first
-(:func:`modelgen.estimation.preprocess.undo_prefilter_phase`).
+the process noise is neglected). Pre-filtered channels have their logger's filter stages undone
+first, the same stage model as the observers' (:mod:`modelgen.world.logger_filters`,
+:func:`modelgen.estimation.preprocess.undo_prefilter_phase`).
 
 Filter: steady-state (stationary) Kalman gain from the discrete algebraic Riccati equation,
 P = Ad P Ad^T + Qd - Ad P H^T (H P H^T + R)^-1 H P Ad^T (the predicted covariance),
