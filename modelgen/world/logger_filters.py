@@ -350,9 +350,12 @@ def _leaky_inverse(sos: Array, dt: float, cutoff: float) -> Array:
     (the high-pass's poles become zeros; its zeros, leaky, the poles)."""
     rho = float(np.exp(-2.0 * np.pi * cutoff / LEAK * dt))
     out = []
-    for b0, _b1, b2, _, a1, a2 in sos:
-        # the numerator is b0 (1 - z^-1)^m, m = 1 (b2 = 0) or 2
+    for b0, b1, b2, _, a1, a2 in sos:
+        # the numerator is b0 (1 - z^-1)^m, m = 1 (b2 = 0) or 2 (scipy's high-pass designs)
         m = 1 if abs(b2) <= 1e-12 * abs(b0) else 2
+        if not np.allclose(np.array([b0, b1, b2])[:m + 1] / b0, np.poly(np.ones(m)),
+                           rtol=0, atol=1e-9):
+            raise AssertionError(f"a high-pass section {[b0, b1, b2]} has zeros off z = 1")
         leaky = b0 * np.poly(np.full(m, rho))
         den = np.concatenate([leaky, np.zeros(3 - len(leaky))])
         out.append(np.concatenate([np.array([1.0, a1, a2]) / den[0], den / den[0]]))
