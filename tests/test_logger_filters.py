@@ -32,6 +32,7 @@ FS = 1000.0
 ELLIPTIC = {"type": "elliptic", "order": 4, "cutoff_hz": 20.0, "ripple_db": 0.5,
             "attenuation_db": 60.0}
 AC = {"type": "first-order", "btype": "highpass", "cutoff_hz": 0.1}
+BANDPASS = {"type": "butterworth", "btype": "bandpass", "order": 2, "cutoff_hz": [0.1, 30.0]}
 BODY = '[[channel]]\nkind = "acceleration"\nat = "wheel"\n'
 
 
@@ -194,6 +195,7 @@ def test_half_power_band_and_lost_waves_in_the_sensors_record(tmp_path):
     _, record = checked_plan(meas, model, parameters_of(meas, model, None))
     lost = record["prefilters"]["acc_body_wheel_mps2"]
     assert lost["compensation"] == ["zero-phase", "inverse"]
+    assert parse(BANDPASS, "x")[0].compensation == "inverse and zero-phase"
     assert lost["longest_wave_m"] == pytest.approx(5.0 / 0.1, rel=1e-6)  # v / f_c
     assert lost["shortest_wave_m"] == pytest.approx(5.0 / hi, rel=1e-6)
     # the AC coupling's 50 m is shorter than the integrators' 250 m: the band claimed
@@ -205,11 +207,12 @@ def test_half_power_band_and_lost_waves_in_the_sensors_record(tmp_path):
 def drives(tmp_path_factory):
     """A quarter car at 18 km/h (the 0.5-50 m band is 0.1-10 Hz, inside the 20 Hz elliptic's
     pass band: at 36 km/h its cut-off is the band's 0.5 m edge and removes the road there),
-    with a body accelerometer plain and through the logger's filters."""
+    with a body accelerometer plain and through the logger's filters (an elliptic anti-alias
+    low-pass, an AC coupling, both, a Butterworth band-pass 0.1-30 Hz)."""
     tmp = tmp_path_factory.mktemp("filters")
     out = {}
     for label, stages in (("plain", []), ("elliptic", [ELLIPTIC]), ("ac", [AC]),
-                          ("both", [ELLIPTIC, AC])):
+                          ("both", [ELLIPTIC, AC]), ("bandpass", [BANDPASS])):
         out[label] = scenario("quarter-car", sensors=sensor_file(tmp, stages, f"{label}.toml"),
                               speed_kmh=18.0, length_m=300.0).simulate()
     return out
@@ -223,7 +226,7 @@ def clean(drives):
     return run_accuracy(drives["plain"], estimators=ESTIMATORS)
 
 
-@pytest.mark.parametrize("label", ["elliptic", "ac", "both"])
+@pytest.mark.parametrize("label", ["elliptic", "ac", "both", "bandpass"])
 def test_estimate_through_the_logger_filters_within_1_2x(drives, clean, label):
     estimators = ESTIMATORS
     logged = run_accuracy(drives[label], estimators=estimators)

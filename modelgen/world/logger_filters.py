@@ -22,16 +22,18 @@ first sample's value (:func:`apply`). The preprocessing undoes it offline
 - ``backward``: a first-order or Butterworth low-pass runs again backward in time (as before
   stages existed): the pair has zero phase and the gain |H|^2 (maximally flat, -6 dB at the
   cut-off).
-- ``inverse``: a first-order, Butterworth or Chebyshev I high-pass (an AC coupling; every zero
-  at z = 1) goes through its causal inverse, each integrator made leaky at
-  f_c / 1000, and the mean removed: exact in phase and gain above the leak, causal
-  (no end effect at the record's end), the noise below f_c amplified as the signal is.
-- ``zero-phase``: every other stage (ripple: ``chebyshev1`` low-pass, ``elliptic``; a
-  ``chebyshev2``; a band-pass; ``sos``) is inverted in the frequency domain, conj(H) T(|H|^2) /
-  |H|^2 with T a smooth step from 0 to 1 through 1/2 at |H|^2 = 1/2 (:func:`_target`): zero
-  phase, unit gain (ripple removed, to 1e-4) in the half-power band, never amplifying by more
-  than 1.23. It looks ahead and behind by about a period of the lowest cut-off: within that of
-  the record's ends it is approximate.
+- ``inverse``: a stage's zeros at z = 1 (every zero of a first-order, Butterworth or Chebyshev I
+  high-pass: an AC coupling; the low side of a band-pass), with as many of its poles nearest
+  z = 1, form its high-pass factor, undone by its causal inverse, each integrator made leaky at
+  f_c / 1000, and the mean removed: exact in phase and gain above the leak, causal (no end
+  effect at the record's end), the noise below f_c amplified as the signal is.
+- ``zero-phase``: what is left of a stage (the rest of a band-pass; ripple: a ``chebyshev1``
+  low-pass, an ``elliptic``; a ``chebyshev2``; ``sos``) is inverted in the frequency domain,
+  conj(H) T(|H|^2) / |H|^2 with T a smooth step from 0 to 1 through 1/2 at |H|^2 = 1/2
+  (:func:`_target`): zero phase, unit gain (ripple removed, to 1e-4) in the half-power band,
+  never amplifying by more than 1.23. It looks ahead and behind by about a period of the
+  lowest cut-off: within that of the record's ends it is approximate (a high-pass without a
+  zero at z = 1, such as an even-order elliptic one, is undone this way).
 
 What lies outside the cascade's half-power band [f_lo, f_hi] is lost for good
 (:func:`half_power_band`, :func:`lost_waves`): at speed v, waves longer than v / f_lo (a
@@ -99,16 +101,19 @@ class Stage:
 
     @property
     def compensation(self) -> str:
-        """How :func:`compensate` undoes the stage: ``backward`` (a first-order or Butterworth
-        low-pass: run again backward, zero phase, gain |H|^2), ``inverse`` (a first-order,
-        Butterworth or Chebyshev I high-pass: its causal, leaky inverse) or ``zero-phase``
-        (the rest: inverted in the frequency domain within its half-power band)."""
+        """How :func:`compensate` undoes the stage (module doc): ``backward`` (a first-order or
+        Butterworth low-pass), ``inverse`` (a stage whose zeros all lie at z = 1: a
+        first-order, Butterworth or Chebyshev I high-pass), ``inverse and zero-phase`` (zeros
+        at z = 1 and elsewhere: a band-pass, an odd-order elliptic or Chebyshev II high-pass)
+        or ``zero-phase`` (no zero at z = 1). Judged from the design at 1 kHz (or the ``sos``
+        stage's own rate): where the zeros lie does not depend on the rate."""
         if self.btype == "lowpass" and self.type in ("first-order", "butterworth"):
             return "backward"
-        if self.btype == "highpass" and self.type in ("first-order", "butterworth",
-                                                      "chebyshev1"):
-            return "inverse"
-        return "zero-phase"
+        rate = self.rate_hz or max(1000.0, 4.0 * max(self.cutoff_hz))
+        hp, rest = _split(design((self,), 1.0 / rate), 1.0 / rate)
+        if hp is None:
+            return "zero-phase"
+        return "inverse" if rest is None or _is_gain(rest) else "inverse and zero-phase"
 
     def description(self) -> dict[str, Any]:
         """The stage as a table of the sensor-file schema (plain data; parses back equal)."""
@@ -305,67 +310,100 @@ def apply(signal: Array, stages: Prefilter, dt: float) -> Array:
 
 
 def compensate(values: Array, stages: Prefilter, dt: float) -> Array:
-    """A pre-filtered channel (N,) with the stages' phase removed, offline (module doc).
+    """A pre-filtered channel (N,) with the stages undone, offline (module doc).
 
     Each stage by its :attr:`Stage.compensation` (the stages commute, being linear and
-    time-invariant): ``backward`` stages run again backward in time, from rest at the last
-    sample's value (zero phase, gain |H|^2); ``inverse`` stages (a first-order, Butterworth or
-    Chebyshev I high-pass: every zero at z = 1) through their causal inverse with the
-    integrators 1 / (1 - z^-1) made leaky at f_c / 1000 (:data:`LEAK`), its mean
-    removed (0 Hz is lost; the high-pass's state at the start is unknown); the rest
-    (``zero-phase``) together in the frequency domain, over the record mirrored at both ends
-    (three periods of their lowest cut-off, at most the record's length): conj(H) T(|H|^2) /
-    |H|^2, T of :func:`_target` (unit gain and zero phase in their half-power band).
+    time-invariant). ``backward``: the stage runs again backward in time, from rest at the last
+    sample's value (zero phase, gain |H|^2). Otherwise the stage's m zeros at z = 1 and its m
+    poles nearest z = 1 form its high-pass factor (unit gain at the Nyquist frequency), undone
+    by its causal inverse with each integrator 1 / (1 - z^-1) made leaky at f_c / 1000
+    (:data:`LEAK`), the mean removed (0 Hz is lost; the high-pass's state at the start is
+    unknown); what is left (``zero-phase``) is inverted in the frequency domain, all stages'
+    together, over the record mirrored at both ends (three periods of its lowest cut-off, at
+    most the record's length): conj(H) T(|H|^2) / |H|^2, T of :func:`_target` (unit gain and
+    zero phase in its half-power band).
     """
     from scipy.signal import sosfilt, sosfilt_zi
 
     out = np.asarray(values, dtype=np.float64)
+    back = tuple(s for s in stages if s.compensation == "backward")
+    rests = []
     for s in stages:
-        if s.compensation == "inverse":
-            inv = _leaky_inverse(design((s,), dt), dt, min(s.cutoff_hz))
+        if s.compensation == "backward":
+            continue
+        hp, rest = _split(design((s,), dt), dt)
+        if hp is not None:
+            inv = _leaky_inverse(hp, dt, min(s.cutoff_hz) if s.cutoff_hz else None)
             out = sosfilt(inv, out, zi=sosfilt_zi(inv) * out[0])[0]
             # its 0 Hz is lost for good, and the inverse's start (the high-pass's unknown
             # state when the record began) leaves an offset (slowly leaking away): the mean
             # is removed (a least-squares line would also take the long waves' share)
             out = out - np.mean(out)
-    back = tuple(s for s in stages if s.compensation == "backward")
+        if rest is not None:
+            rests.append(rest)
     if back:
         sos = design(back, dt)
         reverse = out[::-1]
         out = sosfilt(sos, reverse, zi=sosfilt_zi(sos) * reverse[0])[0][::-1]
-    rest = tuple(s for s in stages if s.compensation == "zero-phase")
-    if rest:
-        sos = design(rest, dt)
-        out = _inverted(out, sos, dt, _lowest_frequency(rest, sos, dt))
+    if rests:
+        sos = np.vstack(rests)
+        if _is_gain(sos):
+            out = out / np.prod(sos[:, 0])  # a gain only (what is left of pure high-passes)
+        else:
+            out = _inverted(out, sos, dt, _lowest_frequency(sos, dt))
     return out
 
 
-#: The leak of an ``inverse`` stage's integrators: its compensated gain at 0 Hz.
+#: The leak of a high-pass inverse's integrators: the ratio of its corner to the leak's.
 LEAK = 1000.0
+#: Zeros within this of z = 1 count as at z = 1 (a double root computes to about 1e-8).
+_AT_ONE = 1e-5
 
 
-def _leaky_inverse(sos: Array, dt: float, cutoff: float) -> Array:
-    """The causal inverse of a high-pass whose zeros all lie at z = 1, each zero moved to
-    z = rho = exp(-2 pi f_leak dt), f_leak = cutoff / LEAK: (n, 6) sections, stable
-    (the high-pass's poles become zeros; its zeros, leaky, the poles)."""
+def _split(sos: Array, dt: float) -> tuple[tuple[Array, Array, float] | None, Array | None]:
+    """A stage's sections split into its high-pass factor (zeros at z = 1, the as many poles
+    nearest z = 1, unit gain at the Nyquist frequency) as (zeros, poles, gain), and the rest
+    as sections (None when it is a gain of 1)."""
+    from scipy.signal import freqz_zpk, sos2zpk, zpk2sos
+
+    z, p, k = sos2zpk(sos)
+    dc = np.abs(z - 1.0) < _AT_ONE
+    m = int(dc.sum())
+    if m == 0:
+        return None, sos
+    near = np.argsort(np.abs(p - 1.0), kind="stable")
+    p_hp, p_rest = p[near[:m]], p[near[m:]]
+    _, h = freqz_zpk(np.ones(m), p_hp, 1.0, worN=[0.5 / dt], fs=1.0 / dt)
+    gain = 1.0 / float(np.abs(h[0]))
+    z_rest = z[~dc]
+    k_rest = float(np.real(k)) / gain
+    if not z_rest.size and not p_rest.size:
+        rest = None if abs(k_rest - 1.0) < 1e-9 else np.array([[k_rest, 0, 0, 1, 0, 0]])
+    else:
+        rest = zpk2sos(z_rest, p_rest, k_rest)
+    return (np.ones(m), p_hp, gain), rest
+
+
+def _is_gain(sos: Array) -> bool:
+    return not np.any(sos[:, 1:3]) and not np.any(sos[:, 4:])
+
+
+def _leaky_inverse(hp: tuple[Array, Array, float], dt: float, cutoff: float | None) -> Array:
+    """The causal inverse (n, 6) of a high-pass factor (zeros at z = 1, poles, gain): its poles
+    become zeros, its zeros poles at z = rho = exp(-2 pi f_leak dt), f_leak = f_c / LEAK, f_c
+    the stage's cut-off (or, for ``sos``, the factor's fastest pole's frequency): stable."""
+    from scipy.signal import zpk2sos
+
+    zeros, poles, gain = hp
+    if cutoff is None:
+        cutoff = float(np.max(np.abs(np.log(np.abs(poles)))) / (2.0 * np.pi * dt))
     rho = float(np.exp(-2.0 * np.pi * cutoff / LEAK * dt))
-    out = []
-    for b0, b1, b2, _, a1, a2 in sos:
-        # the numerator is b0 (1 - z^-1)^m, m = 1 (b2 = 0) or 2 (scipy's high-pass designs)
-        m = 1 if abs(b2) <= 1e-12 * abs(b0) else 2
-        if not np.allclose(np.array([b0, b1, b2])[:m + 1] / b0, np.poly(np.ones(m)),
-                           rtol=0, atol=1e-9):
-            raise AssertionError(f"a high-pass section {[b0, b1, b2]} has zeros off z = 1")
-        leaky = b0 * np.poly(np.full(m, rho))
-        den = np.concatenate([leaky, np.zeros(3 - len(leaky))])
-        out.append(np.concatenate([np.array([1.0, a1, a2]) / den[0], den / den[0]]))
-    return np.array(out)
+    return zpk2sos(poles, np.full(len(zeros), rho), 1.0 / gain)
 
 
-def _lowest_frequency(stages: Prefilter, sos: Array, dt: float) -> float:
-    cutoffs = [c for s in stages for c in s.cutoff_hz]
-    lo, _ = half_power_band(stages, dt, sos)
-    return min([*cutoffs, *([lo] if lo else [])]) if cutoffs or lo else 0.5 / dt
+def _lowest_frequency(sos: Array, dt: float) -> float:
+    lo, hi = half_power_band((), dt, sos)
+    return lo if lo else (hi if hi else 0.5 / dt)
 
 
 def _target(power: Array) -> Array:
@@ -414,7 +452,8 @@ def half_power_band(stages: Prefilter, dt: float, sos: Array | None = None
     power = np.abs(sosfreqz(sos, worN=grid, fs=fs)[1]) ** 2
     inside = np.flatnonzero(power >= HALF_POWER)
     if not inside.size:
-        raise SpecError(f"{stages[0].where}: the prefilter passes no frequency at half power "
+        raise SpecError(f"{stages[0].where if stages else 'a prefilter'}: the prefilter passes "
+                        "no frequency at half power "
                         f"(|H|^2 < 1/2 everywhere below the Nyquist frequency {0.5 * fs:g} Hz)")
     i, j = int(inside[0]), int(inside[-1])
     lo = None if i == 0 else brentq(excess, grid[i - 1], grid[i])
