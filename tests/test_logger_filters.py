@@ -307,3 +307,23 @@ def test_estimate_cli_records_the_stages_and_refuses_a_wrong_rate(tmp_path, caps
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and str(wrong) in err and "rate_hz" in err, err
     assert not out.exists()
+
+
+def test_the_causal_chain_refuses_a_prefiltered_channel_in_one_line(tmp_path, capsys):
+    """Undoing a filter's phase looks ahead: ``estimate --causal`` (the ECU chain's mirror)
+    refuses the channel, exit 1, one line naming it, nothing written."""
+    from modelgen.cli import main
+
+    meas_path, out = tmp_path / "m.csv", tmp_path / "e.csv"
+    sensors = sensor_file(tmp_path, [ELLIPTIC])
+    # a deflection sensor beside it, so that the chain can take the channels at all
+    sensors.write_text(sensors.read_text(encoding="utf-8")
+                       + '[[channel]]\nkind = "deflection"\nof = "wheel"\n', encoding="utf-8")
+    assert main(["simulate", "--scenario", "quarter-car", "--sensors", str(sensors),
+                 "--length", "60", "--out", str(meas_path)]) == 0
+    capsys.readouterr()
+    assert main(["estimate", str(meas_path), "--causal", "--out", str(out)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "acc_body_wheel_mps2" in err, err
+    assert "pre-filtered" in err and "offline" in err, err
+    assert not out.exists()
