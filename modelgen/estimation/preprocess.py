@@ -223,7 +223,7 @@ class Reconstruction:
     direct : bool
         Every coordinate is a channel of its own: y is those channels as they are.
     prefiltered : dict of str to tuple of Stage
-        The channels a logger pre-filtered, with their filters (compensated for their phase,
+        The channels a logger pre-filtered, with their filter stages (undone,
         :func:`undo_prefilter_phase`).
     dynamic : ZeroDynamics or None
         The coordinates the channels leave undetermined, reconstructed through the model.
@@ -552,8 +552,9 @@ def checked_plan(meas: Any, model: VehicleModel, params: ParameterSet
 def _prefilter_limits(plan: Reconstruction, meas: Any) -> dict[str, Any]:
     """What the logger's filters took that the preprocessing cannot give back, per channel,
     and the waveband left (module doc): the shorter of the integrators' long-wave limit and
-    speed / f_lo of a high-pass (an AC coupling, compensated above f_lo only, so the two
-    high-passes are not undone twice), and the longest speed / f_hi of a low-pass."""
+    speed / f_lo of a high-pass (an AC coupling: undone once, by its inverse, and claimed above
+    f_lo only, where its noise is not amplified; the integrators' high-pass is not moved), and
+    the longest speed / f_hi of a low-pass. Speed: the drive's mean."""
     speed = float(np.mean(meas.speed))
     limits = {n: lost_waves(plan.prefiltered[n], meas.dt, speed) for n in sorted(plan.prefiltered)}
     used = [limits[n] for n in plan.channels if n in limits]
