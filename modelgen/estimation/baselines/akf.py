@@ -38,9 +38,13 @@ the process noise is neglected). Pre-filtered channels lose their filter's phase
 
 Filter: steady-state (stationary) Kalman gain from the discrete algebraic Riccati equation,
 P = Ad P Ad^T + Qd - Ad P H^T (H P H^T + R)^-1 H P Ad^T (the predicted covariance),
-K = P H^T (H P H^T + R)^-1. It differs from the time-varying filter only while that one
-converges (on the quarter car, started from 1000 times the stationary covariance: within 2e-4
-of the states' range after 0.1 s, 1e-6 after 1 s; the evaluation skips the first 5 s). Run as
+K = P H^T (H P H^T + R)^-1. P comes from :func:`modelgen.estimation.baselines.riccati.
+stationary_covariance`: SciPy's Schur method, else (when the reordering fails at high rates) a
+structure-preserving doubling, either checked against the DARE's residual and the closed
+loop's stability; a problem neither solves is refused in one line. The stationary filter
+differs from the time-varying one only while that one converges (on the quarter car, started
+from 1000 times the stationary covariance: within 2e-4 of the states' range after 0.1 s, 1e-6
+after 1 s; the evaluation skips the first 5 s). Run as
 one matrix-vector product per sample:
 
     x_k|k = x_k|k-1 + K (y_k - H x_k|k-1),     x_k+1|k = Ad x_k|k.
@@ -170,7 +174,7 @@ def kalman_model(lin: Any, dt: float, speed: float, road_class: str, sigmas: Arr
     rows : ndarray (n_y, 2 + n_q), optional
         Raw channels instead of y = q (:func:`channel_rows`); default y = q.
     """
-    from scipy.linalg import solve_discrete_are
+    from modelgen.estimation.baselines.riccati import stationary_covariance
 
     if road_model not in ROAD_MODELS:
         raise SpecError(f"unknown road model {road_model!r}; valid: {', '.join(ROAD_MODELS)}")
@@ -192,8 +196,8 @@ def kalman_model(lin: Any, dt: float, speed: float, road_class: str, sigmas: Arr
     R = np.diag(np.maximum(sig, 1e-9) ** 2 + extra)
     # Yaw-like coordinates without stiffness make Qd singular in places; a tiny regularization
     # keeps the Riccati solver's pencil well posed without changing the gains measurably.
-    P = solve_discrete_are(Ad.T, H.T, Qd + 1e-18 * np.eye(Ad.shape[0]), R)
-    P = 0.5 * (P + P.T)
+    P = stationary_covariance(Ad, H, Qd + 1e-18 * np.eye(Ad.shape[0]), R,
+                              what=f"the augmented Kalman filter at dt = {dt!r} s").P
     S = H @ P @ H.T + R
     K = np.linalg.solve(S, H @ P).T
     Pf = P - K @ H @ P
