@@ -25,6 +25,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "validation score. docs/identification.md.")
     p.add_argument("measurements", nargs="+", type=Path, help="measurement files (.csv, .mf4)")
     p.add_argument("--vehicle", help="vehicle (default: the one the files name)")
+    p.add_argument("--sensors", help="sensor file (.toml) or suite describing the files' "
+                   "channels (default: the files' own description, else the default names)")
+    p.add_argument("--speed", type=float, metavar="KMH",
+                   help="constant speed (km/h) for recordings without speed_mps/distance_m "
+                   "(replaces them when present)")
     p.add_argument("--params", required=True, help="start parameter set (name or TOML)")
     p.add_argument("--free", metavar="NAMES", help="comma-separated parameters to identify "
                    "(default: the physical ones the sensors can identify)")
@@ -43,6 +48,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="bootstrap replicates for the 95 %% intervals (default 200)")
     p.add_argument("--out", type=Path, required=True, help="the identified parameter TOML")
     p.add_argument("--force", action="store_true", help="overwrite an existing --out")
+    p.add_argument("--accept", action="store_true",
+                   help="write the result although it is refused (validation worse than the "
+                   "start values', or free parameters the data cannot determine); the file "
+                   "then says so (accepted_despite)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--ipopt", action="store_true",
                    help="show IPOPT's iterations (objective, step) on stdout")
@@ -67,13 +76,16 @@ def run(args: argparse.Namespace) -> int:
     from modelgen.identification.parameter_file import write_parameter_toml
     from modelgen.io.atomic import check_writable
     from modelgen.world.measurement_files import load_measurement
+    from modelgen.world.sensors import describe_channels
 
     check_writable(args.out, args.force)
-    drives = [load_measurement(p) for p in args.measurements]
+    drives = [load_measurement(p, args.vehicle, speed_kmh=args.speed) for p in args.measurements]
     model = recorded_vehicle(drives[0].metadata, str(args.measurements[0]), args.vehicle)
-    for path, m in zip(args.measurements, drives, strict=True):
+    for k, (path, m) in enumerate(zip(args.measurements, drives, strict=True)):
         if m.vehicle != model.name:
             raise SpecError(f"{path}: a drive of {m.vehicle!r}, the others are of {model.name!r}")
+        if args.sensors:
+            drives[k] = describe_channels(m, model, args.sensors, str(path))
     start = model.load_parameters(args.params)
     free = None if args.free is None else [n.strip() for n in args.free.split(",") if n.strip()]
     if args.method == "spectral":
@@ -84,18 +96,21 @@ def run(args: argparse.Namespace) -> int:
     result = identify_drives(drives, model, start, free, roads,
                              _band(args.band) if args.band else None,
                              bootstrap=args.bootstrap, verbose=args.ipopt, progress=log.info)
+    result = _accepted(args, result)
     write_parameter_toml(args.out, result, model, args.force)
     if args.json:
         print(json.dumps({
             "vehicle": model.name, "method": result.method, "validation": result.validation,
             "identified": {n: {"value": result.params.values[n], "ci95": list(result.ci95[n])}
                            for n in result.free},
-            "not_identifiable": result.not_identifiable, "out": str(args.out),
+            "start_validation": result.start_validation,
+            "not_identifiable": result.not_identifiable, "undetermined": result.undetermined,
+            "accepted_despite": result.accepted, "out": str(args.out),
             "solver": result.solver}, indent=2))
         return 0
     print(f"# identified {len(result.free)} parameters of {model.name} ({result.method}); "
           f"validation on held-back data: {100 * result.validation:.3f} % of the force "
-          "explained")
+          f"explained (the start values: {100 * result.start_validation:.3f} %)")
     for n in result.free:
         lo, hi = result.ci95[n]
         value = result.params.values[n]
@@ -103,8 +118,34 @@ def run(args: argparse.Namespace) -> int:
               f"({100 * (value / start.values[n] - 1):+.1f} % from the start)")
     for n, why in result.not_identifiable.items():
         print(f"{n:<10}{'not identifiable':>14}  {why}; kept at {start.values[n]:g}")
-    print(f"wrote {args.out}")
+    _print_accepted(args, result)
     return 0 if np.isfinite(result.validation) else 1
+
+
+def _accepted(args: argparse.Namespace, result: object) -> object:
+    """The result, or a DataError naming why it is refused (nothing written) unless
+    ``--accept``; then the result records the reasons."""
+    from dataclasses import replace
+
+    from modelgen.errors import DataError
+    from modelgen.identification.identify import refusals
+
+    reasons = refusals(result)  # type: ignore[arg-type]
+    if not reasons:
+        return result
+    if not args.accept:
+        raise DataError(f"{args.measurements[0]}: identification refused, nothing written: "
+                        + "; ".join(reasons) + " (pass --accept to write it anyway)")
+    return replace(result, accepted="; ".join(reasons))  # type: ignore[type-var]
+
+
+def _print_accepted(args: argparse.Namespace, result: object) -> None:
+    for n, why in result.undetermined.items():  # type: ignore[attr-defined]
+        print(f"{n:<10}{'undetermined':>14}  {why}")
+    if result.accepted:  # type: ignore[attr-defined]
+        print(f"warning: kept with --accept although refused: "
+              f"{result.accepted}")  # type: ignore[attr-defined]
+    print(f"wrote {args.out}")
 
 
 def _spectral(args: argparse.Namespace, drives: list, model: object, start: object,
@@ -117,20 +158,26 @@ def _spectral(args: argparse.Namespace, drives: list, model: object, start: obje
         raise SpecError("--method spectral takes one drive on an unknown road")
     band = _band(args.band) if args.band else DEFAULT_BAND_HZ
     fit = identify_spectrum(drives[0], model, start, free, band=band)  # type: ignore[arg-type]
-    result = fit.as_identified(str(args.measurements[0]))
+    result = _accepted(args, fit.as_identified(str(args.measurements[0])))
     write_parameter_toml(args.out, result, model, args.force)  # type: ignore[arg-type]
     if args.json:
         print(json.dumps({"vehicle": model.name, "method": result.method,  # type: ignore
-                          "identified": {n: {"value": result.params.values[n]}
-                                         for n in result.free},
-                          "rms_log_error": fit.rms_log_error, "out": str(args.out)}, indent=2))
+                          "identified": {n: {"value": result.params.values[n]}  # type: ignore
+                                         for n in result.free},  # type: ignore
+                          "rms_log_error": fit.rms_log_error,
+                          "validation": result.validation,  # type: ignore
+                          "start_validation": result.start_validation,  # type: ignore
+                          "undetermined": result.undetermined,  # type: ignore
+                          "accepted_despite": result.accepted,  # type: ignore
+                          "out": str(args.out)}, indent=2))
         return 0
-    print(f"# identified {len(result.free)} parameters from the spectrum of {fit.channel} "
-          f"(rms log error {fit.rms_log_error:.3f})")
-    for n in result.free:
-        print(f"{n:<10}{result.params.values[n]:>14.6g}  "
+    print(f"# identified {len(result.free)} parameters from the spectrum of {fit.channel} "  # type: ignore
+          f"(rms log error {fit.rms_log_error:.3f}; held-back validation "
+          f"{result.validation:.3f}, the start values {result.start_validation:.3f})")  # type: ignore
+    for n in result.free:  # type: ignore
+        print(f"{n:<10}{result.params.values[n]:>14.6g}  "  # type: ignore
               f"({100 * (result.params.values[n] / start.values[n] - 1):+.1f} % from the start)")  # type: ignore
-    print(f"wrote {args.out}")
+    _print_accepted(args, result)
     return 0
 
 

@@ -78,6 +78,14 @@ class Identified:
         The drives.
     solver : dict
         IPOPT's statistics of the final fit.
+    start_validation : float
+        The same score of the start values on the same held-back data (the fit must beat it).
+    undetermined : dict of name to reason
+        Free parameters that were fitted but that the data cannot determine (e.g. the
+        coordinates of their rows were reconstructed through those rows themselves).
+    accepted : str
+        Non-empty when the result was kept although :func:`refusals` named reasons
+        (``modelgen identify --accept``): those reasons.
     """
 
     params: ParameterSet
@@ -88,6 +96,75 @@ class Identified:
     method: str
     sources: list[str]
     solver: dict[str, Any] = field(default_factory=dict)
+    start_validation: float = float("nan")
+    undetermined: dict[str, str] = field(default_factory=dict)
+    accepted: str = ""
+
+
+def refusals(result: Identified) -> list[str]:
+    """Why a result must not be used as it is (empty: nothing against it).
+
+    A result is refused when its held-back validation is not finite, or worse than the start
+    values' on the same data (the fit made the model worse), or when some of its free
+    parameters the data cannot determine (:attr:`Identified.undetermined`).
+    """
+    out = []
+    if not np.isfinite(result.validation):
+        out.append(f"the validation score is {result.validation!r}")
+    elif np.isfinite(result.start_validation) and result.validation < result.start_validation:
+        out.append(f"the validation on held-back data, {_score(result.validation)}, is worse "
+                   f"than the start values' {_score(result.start_validation)}")
+    by_reason: dict[str, list[str]] = {}
+    for name, why in result.undetermined.items():
+        by_reason.setdefault(why, []).append(name)
+    out += [f"the data cannot determine {', '.join(names)}: {why}"
+            for why, names in by_reason.items()]
+    return out
+
+
+def _score(value: float) -> str:
+    return f"{100 * value:.3f} %"
+
+
+def circular_rows(measurements: Sequence[Any], model: VehicleModel, start: ParameterSet
+                  ) -> dict[int, str]:
+    """The model rows through which some drive's coordinates are reconstructed (its zero
+    dynamics, :class:`~modelgen.estimation.preprocess.ZeroDynamics`), each with the
+    coordinates so reconstructed: an equation-error fit of those rows fits the start values'
+    own reconstruction and returns them, whatever the vehicle."""
+    from modelgen.estimation.preprocess import reconstruction
+
+    out: dict[int, str] = {}
+    for meas in measurements:
+        try:
+            plan = reconstruction(meas, model, start)
+        except DataError:
+            continue  # drive_motion refuses it with the reason
+        if plan.dynamic is not None:
+            coords = ", ".join(model.coordinates[i] for i in plan.dynamic.unknown)
+            out.update(dict.fromkeys(plan.dynamic.rows, coords))
+    return out
+
+
+def _undetermined(problem: FitProblem, circular: dict[int, str]) -> dict[str, str]:
+    """Free parameters entering a fitted row that the reconstruction used (circular_rows)."""
+    if not circular:
+        return {}
+    used = [i for i, r in enumerate(problem.rows) if r in circular]
+    if not used:
+        return {}
+    base = np.array(problem.matrix(np.ones(len(problem.free))))[used]
+    out = {}
+    for j, name in enumerate(problem.free):
+        rho = np.ones(len(problem.free))
+        rho[j] = 2.0
+        if not np.array_equal(np.array(problem.matrix(rho))[used], base):
+            coords = sorted({circular[problem.rows[i]] for i in used})
+            out[name] = (f"the channels do not measure {', '.join(coords)}: it is reconstructed "
+                         "through the same equations at the start values, so the fit can "
+                         "only confirm them (add a deflection or hub sensor, or use --method "
+                         "spectral)")
+    return out
 
 
 def default_free(model: VehicleModel, known_road: bool) -> list[str]:
@@ -142,7 +219,8 @@ def _unidentifiable(H: Array, free: Sequence[str], problem: FitProblem) -> dict[
 def identify(motions: Sequence[Motion], model: VehicleModel, start: ParameterSet,
              free: Sequence[str] | None = None, *, bootstrap: int = BOOTSTRAP, seed: int = 0,
              verbose: bool = False, progress: Callable[[str], None] | None = None,
-             rows: Sequence[int] | None = None) -> Identified:
+             rows: Sequence[int] | None = None, circular: dict[int, str] | None = None
+             ) -> Identified:
     """Fit the free parameters to the drives (module doc).
 
     Parameters
@@ -164,6 +242,9 @@ def identify(motions: Sequence[Motion], model: VehicleModel, start: ParameterSet
     rows : sequence of int, optional
         The equations' rows to fit (default: every row with a known road, the road-free
         rows without).
+    circular : dict of row to coordinates, optional
+        Rows the drives' coordinates were reconstructed through (:func:`circular_rows`): the
+        free parameters in them are reported in :attr:`Identified.undetermined`.
 
     Raises
     ------
@@ -225,7 +306,7 @@ def identify(motions: Sequence[Motion], model: VehicleModel, start: ParameterSet
         shift = start.values[name] * np.sqrt(2.0 * max(stats["objective"], 0.0) / H_opt[j, j])
         lo, hi = ci.get(name, (start.values[name] * rho[j],) * 2)
         ci[name] = (lo - shift, hi + shift)
-    validation = _validation(problem, blocks, n_q)
+    validation, start_validation = _validation(problem, blocks, n_q)
     values = {n: start.values[n] * rho[j] for j, n in enumerate(free)}
     method = (f"equation error, {'all rows, known road' if known else 'road-free rows'}, "
               f"IPOPT; 95 % moving-block bootstrap ({bootstrap} x {BLOCK_S:g} s blocks)")
@@ -234,7 +315,8 @@ def identify(motions: Sequence[Motion], model: VehicleModel, start: ParameterSet
                           {**start.sources, **{n: f"identified from {sources_text} ({method})"
                                                for n in values}}, "<identified>")
     return Identified(params, tuple(free), ci, validation, dropped, method,
-                      [m.source for m in motions], stats)
+                      [m.source for m in motions], stats, start_validation,
+                      _undetermined(problem, circular or {}))
 
 
 def _at_bound(rho: Array, free: Sequence[str]) -> list[str]:
@@ -274,14 +356,20 @@ def _bootstrap(problem: FitProblem, blocks: list[Array], rho: Array, free: Seque
             for j, n in enumerate(free)}
 
 
-def _validation(problem: FitProblem, blocks: list[Array], n_q: int) -> float:
+def _validation(problem: FitProblem, blocks: list[Array], n_q: int) -> tuple[float, float]:
+    """(the fit's, the start values') share of the inertial force explained on the held-back
+    last fifth of the blocks, the fit made on the rest."""
     cut = max(1, int(round(0.8 * len(blocks))))
     fit_Z, held = sum(blocks[:cut]), sum(blocks[cut:]) if cut < len(blocks) else blocks[-1]
     rho, _ = solve(problem, fit_Z)
-    A = np.array(problem.matrix(rho))
-    residual = np.einsum("ij,jk,ik->i", A, held, A)
-    inertial = np.einsum("ij,jk,ik->i", A[:, :n_q], held[:n_q, :n_q], A[:, :n_q])
-    return float(1.0 - residual.sum() / inertial.sum())
+
+    def score(r: Array) -> float:
+        A = np.array(problem.matrix(r))
+        residual = np.einsum("ij,jk,ik->i", A, held, A)
+        inertial = np.einsum("ij,jk,ik->i", A[:, :n_q], held[:n_q, :n_q], A[:, :n_q])
+        return float(1.0 - residual.sum() / inertial.sum())
+
+    return score(rho), score(np.ones(len(problem.free)))
 
 
 def identify_drives(measurements: Sequence[Any], model: VehicleModel, start: ParameterSet,
@@ -325,7 +413,8 @@ def identify_drives(measurements: Sequence[Any], model: VehicleModel, start: Par
         band = noise_limited_band(measurements, start, road_free_rows(model))
     motions = {b: [drive_motion(m, start, b) for m in measurements]
                for b in (band, (band[0], band[1] / 2.0))}
-    first = identify(motions[band], model, start, free, **options)
+    circular = circular_rows(measurements, model, start)
+    first = identify(motions[band], model, start, free, circular=circular, **options)
     _widen(first, model, start, motions[(band[0], band[1] / 2.0)], None)
     first = replace(first, method=f"{first.method}; band {band[0]:g}-{band[1]:g} Hz")
     if roads is None:
@@ -340,7 +429,8 @@ def identify_drives(measurements: Sequence[Any], model: VehicleModel, start: Par
     bands = (wb, (wb[0], wb[1] / 2.0))
     with_road = {b: [drive_motion(m, first.params, b, r)
                      for m, r in zip(measurements, roads, strict=True)] for b in bands}
-    second = identify(with_road[wb], model, first.params, rest, rows=wheel_rows, **options)
+    second = identify(with_road[wb], model, first.params, rest, rows=wheel_rows,
+                      circular=circular, **options)
     _widen(second, model, first.params, with_road[bands[1]], wheel_rows)
     return Identified(second.params, first.free + second.free, {**first.ci95, **second.ci95},
                       min(first.validation, second.validation),
@@ -348,7 +438,9 @@ def identify_drives(measurements: Sequence[Any], model: VehicleModel, start: Par
                       f"{first.method}; then the wheel rows with the known road, "
                       f"{wb[0]:g}-{wb[1]:g} Hz",
                       second.sources, {"road-free rows": first.solver,
-                                       "wheel rows": second.solver})
+                                       "wheel rows": second.solver},
+                      min(first.start_validation, second.start_validation),
+                      {**first.undetermined, **second.undetermined})
 
 
 def _widen(result: Identified, model: VehicleModel, start: ParameterSet,

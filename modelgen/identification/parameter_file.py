@@ -2,7 +2,10 @@
 
 Each value keeps its unit and carries a ``source``; identified values add ``ci95 = [low, high]``
 (SI units). An ``[identification]`` table records the method, the drives, the validation score
-and what was not identifiable. The file loads like any set (``--params IDENTIFIED.toml``).
+(and the start values' on the same data), what was not identifiable, what the data cannot
+determine, and ``accepted_despite`` when ``--accept`` kept a result that
+:func:`~modelgen.identification.identify.refusals` refused. The file loads like any set
+(``--params IDENTIFIED.toml``).
 """
 
 from __future__ import annotations
@@ -10,6 +13,8 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+
+import numpy as np
 
 from modelgen.identification.identify import Identified
 from modelgen.io.atomic import atomic_open
@@ -30,8 +35,16 @@ def parameter_toml(result: Identified, model: VehicleModel) -> str:
              f"description = {_string('identified by modelgen identify: ' + result.method)}",
              "", "[identification]", f"method = {_string(result.method)}",
              f"drives = [{', '.join(_string(s) for s in result.sources)}]",
-             f"validation = {_number(result.validation)}",
-             f"identified = [{', '.join(_string(n) for n in result.free)}]"]
+             f"validation = {_number(result.validation)}"]
+    if np.isfinite(result.start_validation):
+        lines.append(f"start_validation = {_number(result.start_validation)}")
+    lines.append(f"identified = [{', '.join(_string(n) for n in result.free)}]")
+    if result.accepted:
+        # kept with --accept although refused: whoever loads the file should know why
+        lines.append(f"accepted_despite = {_string(result.accepted)}")
+    if result.undetermined:
+        lines.append("[identification.undetermined]")
+        lines += [f"{n} = {_string(why)}" for n, why in result.undetermined.items()]
     if result.not_identifiable:
         lines.append("[identification.not_identifiable]")
         lines += [f"{n} = {_string(why)}" for n, why in result.not_identifiable.items()]

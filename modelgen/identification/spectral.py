@@ -24,7 +24,8 @@ several inputs share one spectrum only with their cross-spectra, not modelled he
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -44,6 +45,11 @@ Array = NDArray[np.float64]
 DEFAULT_BAND_HZ = (0.5, 30.0)
 ISO_BAND = (0.011, 2.83)  # cycles/m
 SEGMENT_S = 8.0
+#: The fit's bound on each log ratio to the start value (x20 either way).
+Z_BOUND = 3.0
+#: The largest 1-sigma uncertainty of a parameter's log ratio (about +-30 %) still counted
+#: as determined by the spectrum.
+LOG_STD_LIMIT = 0.3
 
 
 @dataclass
@@ -56,13 +62,17 @@ class SpectralFit:
     rms_log_error: float
     road_level: float
     noise_floor: float
+    validation: float = float("nan")
+    start_validation: float = float("nan")
+    undetermined: dict[str, str] = field(default_factory=dict)
 
     def as_identified(self, source: str) -> Identified:
         """The fit as an :class:`~modelgen.identification.identify.Identified` (no intervals;
-        the validation is 1 - the rms log error)."""
-        return Identified(self.params, self.free, {}, 1.0 - self.rms_log_error, {},
+        the validation is 1 - the rms log error of the PSD on the held-back last fifth of the
+        drive, the fit made on the rest; the start values' on the same stretch beside it)."""
+        return Identified(self.params, self.free, {}, self.validation, {},
                           f"spectral fit of {self.channel} on an unknown ISO 8608 road",
-                          [source])
+                          [source], {}, self.start_validation, dict(self.undetermined))
 
 
 def _response(model: VehicleModel, values: dict[str, float], row: Array, w: Array) -> Array:
@@ -110,47 +120,91 @@ def identify_spectrum(meas: object, model: VehicleModel, start: ParameterSet,
     lin, _, geometry = compiled_model(model, start)
     row = channel_rows(model, [ch], geometry, start.values)[0, 2:]
     fs = 1.0 / float(meas.dt)
-    f, P = welch(np.asarray(meas.channels[ch.name], float), fs=fs,
-                 nperseg=min(int(SEGMENT_S * fs), len(meas)))
-    # ISO 8608 states the road's spectrum over 0.011-2.83 cycles/m: beyond it the model's
-    # white slope is an extrapolation (the simulated roads stop there)
+    x = np.asarray(meas.channels[ch.name], float)
     speed = float(np.mean(meas.speed))
     low, high = max(band[0], ISO_BAND[0] * speed), min(band[1], 0.45 * fs, ISO_BAND[1] * speed)
-    keep = (f >= low) & (f <= high)
-    if keep.sum() < 10:
-        raise DataError(f"too few frequencies in the band {band} Hz: give a longer drive")
-    f, P = f[keep], P[keep]
-    w = 2 * np.pi * f
-    logP = np.log(P)
-
     # the sensor's white noise, one-sided PSD from its stated sigma
     N = 2.0 * float(ch.sigma) ** 2 / fs
 
-    def model_psd(z: Array) -> tuple[Array, float, float]:
-        values = {**start.values, **{n: start.values[n] * np.exp(z[j])
-                                     for j, n in enumerate(free)}}
-        shape = np.abs(_response(model, values, row, w)) ** 2 / (w * w)
-        # the road level in closed form: the mean log ratio (the log residual's offset)
-        A = float(np.exp(np.mean(np.log(np.maximum(P - N, 1e-3 * P)) - np.log(shape))))
-        return A * shape + N, A, N
+    def problem(part: Array) -> tuple[Array, Any]:
+        """(log P, model_psd) over the band for a stretch of the channel."""
+        f, P = welch(part, fs=fs, nperseg=min(int(SEGMENT_S * fs), len(part)))
+        # ISO 8608 states the road's spectrum over 0.011-2.83 cycles/m: beyond it the model's
+        # white slope is an extrapolation (the simulated roads stop there)
+        keep = (f >= low) & (f <= high)
+        if keep.sum() < 10:
+            raise DataError(f"too few frequencies in the band {band} Hz: give a longer drive")
+        f, P = f[keep], P[keep]
+        w = 2 * np.pi * f
 
-    def residual(z: Array) -> Array:
-        return np.log(model_psd(z)[0]) - logP
+        def model_psd(z: Array) -> tuple[Array, float]:
+            values = {**start.values, **{n: start.values[n] * np.exp(z[j])
+                                         for j, n in enumerate(free)}}
+            shape = np.abs(_response(model, values, row, w)) ** 2 / (w * w)
+            # the road level in closed form: the mean log ratio (the log residual's offset)
+            A = float(np.exp(np.mean(np.log(np.maximum(P - N, 1e-3 * P)) - np.log(shape))))
+            return A * shape + N, A
 
-    # a few starts around the data sheet: the log-spectrum has local minima where a resonance
-    # is fitted with the wrong mode
-    fit = None
-    for start_z in ([0.0] * len(free), [0.3] * len(free), [-0.3] * len(free)):
-        trial = least_squares(residual, np.array(start_z), bounds=(-3.0, 3.0))
-        if fit is None or (trial.success and trial.cost < fit.cost):
-            fit = trial
-    if not fit.success:
-        raise DataError(f"the spectral fit did not converge: {fit.message}")
+        return np.log(P), model_psd
+
+    def fitted(part: Array) -> tuple[Any, Any]:
+        logP, model_psd = problem(part)
+
+        def residual(z: Array) -> Array:
+            return np.log(model_psd(z)[0]) - logP
+
+        # a few starts around the data sheet: the log-spectrum has local minima where a
+        # resonance is fitted with the wrong mode
+        best = None
+        for start_z in ([0.0] * len(free), [0.3] * len(free), [-0.3] * len(free)):
+            trial = least_squares(residual, np.array(start_z), bounds=(-Z_BOUND, Z_BOUND))
+            if best is None or (trial.success and trial.cost < best.cost):
+                best = trial
+        if not best.success:
+            raise DataError(f"the spectral fit did not converge: {best.message}")
+        return best, residual
+
+    fit, _ = fitted(x)
     values = {**start.values, **{n: start.values[n] * float(np.exp(fit.x[j]))
                                  for j, n in enumerate(free)}}
-    _, A, N = model_psd(fit.x)
+    A = problem(x)[1](fit.x)[1]
+    # held-back validation: fitted on the first 80 % of the drive, scored on the rest against
+    # the start values on the same stretch (1 - the rms log error of the PSD)
+    cut = int(0.8 * len(x))
+    early, _ = fitted(x[:cut])
+    logP_late, psd_late = problem(x[cut:])
+
+    def held(z: Array) -> float:
+        return 1.0 - float(np.sqrt(np.mean((np.log(psd_late(z)[0]) - logP_late) ** 2)))
+
+    validation, start_validation = held(early.x), held(np.zeros(len(free)))
+    undetermined = _spectral_undetermined(fit, free)
     source = f"identified from the spectrum of {ch.name} (least squares on log PSD)"
     params = ParameterSet(model.name, "identified", values,
                           {**start.sources, **dict.fromkeys(free, source)}, "<identified>")
     return SpectralFit(params, tuple(free), ch.name,
-                       float(np.sqrt(np.mean(fit.fun ** 2))), float(A), float(N))
+                       float(np.sqrt(np.mean(fit.fun ** 2))), float(A), float(N),
+                       validation, start_validation, undetermined)
+
+
+def _spectral_undetermined(fit: Any, free: Sequence[str]) -> dict[str, str]:
+    """Free parameters at the fit's bound, or whose log ratio the spectrum pins down no
+    better than :data:`LOG_STD_LIMIT` (1 sigma from the Gauss-Newton covariance
+    s^2 (J^T J)^-1 of the log-PSD residual; Welch's neighbouring bins are correlated, so that
+    sigma is optimistic, which makes the check lenient, never strict)."""
+    out = {}
+    J = np.asarray(fit.jac, float)
+    dof = max(J.shape[0] - J.shape[1], 1)
+    s2 = float(np.sum(fit.fun ** 2)) / dof
+    u, sv, vt = np.linalg.svd(J, full_matrices=False)
+    inv = np.where(sv > 1e-12 * sv.max(), 1.0 / np.where(sv > 0, sv, 1.0) ** 2, np.inf)
+    with np.errstate(invalid="ignore"):
+        std = np.sqrt(s2 * (vt.T ** 2 @ inv))
+    for j, name in enumerate(free):
+        if abs(fit.x[j]) > 0.99 * Z_BOUND:
+            out[name] = (f"ran to the fit's bound (x{np.exp(Z_BOUND):.0f} or "
+                         f"/{np.exp(Z_BOUND):.0f} of the start)")
+        elif not std[j] <= LOG_STD_LIMIT:
+            out[name] = (f"the spectrum barely depends on it (its log ratio +-{std[j]:.2g}, "
+                         "1 sigma): fix it (leave it out of --free)")
+    return out
