@@ -56,6 +56,14 @@ IDENTIFIABLE_RATIO = 1e-8
 BLOCK_S = 5.0
 BOOTSTRAP = 200
 AT_BOUND = 0.01
+#: How much more of the held-back data a fit may leave unexplained than its start values before
+#: it counts as worse (relative). The held-back fifth is short, so a fit of a vehicle whose
+#: start values are already right scores a little below them by chance: measured on quarter
+#: cars at their data-sheet values, equation error 1 - 0.9999746 vs 1 - 0.9999739 and
+#: 1 - 0.99997 vs 1 - 0.99997 (seeds 1, 2), the spectral fit's rms log error 0.751 vs 0.748.
+#: Fits that made the model worse left 3-5 times as much unexplained (a known road at half its
+#: height: 2.45 vs 0.50).
+WORSE_MARGIN = 0.1
 
 
 @dataclass
@@ -105,13 +113,15 @@ def refusals(result: Identified) -> list[str]:
     """Why a result must not be used as it is (empty: nothing against it).
 
     A result is refused when its held-back validation is not finite, or worse than the start
-    values' on the same data (the fit made the model worse), or when some of its free
+    values' on the same data (the fit made the model worse: what it leaves unexplained exceeds
+    the start values' by more than :data:`WORSE_MARGIN`), or when some of its free
     parameters the data cannot determine (:attr:`Identified.undetermined`).
     """
     out = []
     if not np.isfinite(result.validation):
         out.append(f"the validation score is {result.validation!r}")
-    elif np.isfinite(result.start_validation) and result.validation < result.start_validation:
+    elif np.isfinite(result.start_validation) and (
+            1.0 - result.validation > (1.0 + WORSE_MARGIN) * (1.0 - result.start_validation)):
         out.append(f"the validation on held-back data, {_score(result.validation)}, is worse "
                    f"than the start values' {_score(result.start_validation)}")
     by_reason: dict[str, list[str]] = {}

@@ -196,10 +196,13 @@ def _spectral_undetermined(fit: Any, free: Sequence[str]) -> dict[str, str]:
     J = np.asarray(fit.jac, float)
     dof = max(J.shape[0] - J.shape[1], 1)
     s2 = float(np.sum(fit.fun ** 2)) / dof
-    u, sv, vt = np.linalg.svd(J, full_matrices=False)
-    inv = np.where(sv > 1e-12 * sv.max(), 1.0 / np.where(sv > 0, sv, 1.0) ** 2, np.inf)
-    with np.errstate(invalid="ignore"):
-        std = np.sqrt(s2 * (vt.T ** 2 @ inv))
+    _, sv, vt = np.linalg.svd(J, full_matrices=False)
+    null = sv <= 1e-9 * max(sv.max(), 1e-300)
+    # var(z_j) = s^2 sum_k V_jk^2 / sv_k^2; a direction the residual does not see (sv ~ 0)
+    # makes every parameter with a share in it undetermined
+    var = s2 * ((vt[~null].T ** 2) @ (1.0 / sv[~null] ** 2))
+    var[np.any(np.abs(vt[null]) > 1e-6, axis=0)] = np.inf
+    std = np.sqrt(var)
     for j, name in enumerate(free):
         if abs(fit.x[j]) > 0.99 * Z_BOUND:
             out[name] = (f"ran to the fit's bound (x{np.exp(Z_BOUND):.0f} or "
