@@ -141,9 +141,12 @@ def test_html_shows_metrics_input_and_versions(report):
         assert f">{value}<" in page, value
     for raw in ("2.013", "-0.4321", "0.0625", "1.875"):
         assert f">{raw}" not in page, raw
-    for text in ("full_car", "passenger", "paper", "1000", "72", "z1_m", "5e-05", "numpy",
+    for text in ("full_car", "passenger", "paper", "1000", "72", "z1_m", "numpy",
                  "scipy", "matplotlib", "modelgen", "smo1", "hosm", "truth", "398.5 to 402.5"):
         assert text in page, text
+    # the displacement sensors' 5e-05 m noise, in the mm its row names (issue 30)
+    assert "<td>z1_m</td><td>displacement</td><td>z1</td><td>mm</td><td>0.05</td>" in page
+    assert "5e-05" not in page
 
 
 def test_html_escapes_text(report):

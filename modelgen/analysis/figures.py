@@ -442,7 +442,11 @@ def plot_states(time, estimates: Mapping[str, np.ndarray], names: Sequence[str],
         ax.set_ylabel(f"{names[c]} ({unit})")
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("time (s)")  # shared by the stacked panels
-    axes[0].legend(loc="upper right", fontsize="small", ncols=len(est) + 1)
+    if est or tru is not None:
+        axes[0].legend(loc="upper right", fontsize="small", ncols=len(est) + 1)
+    else:  # an estimator without states (the inertial profiler) and no truth
+        axes[0].text(0.5, 0.5, "no estimated states", transform=axes[0].transAxes,
+                     ha="center", va="center")
     return fig
 
 

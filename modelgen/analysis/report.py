@@ -40,7 +40,7 @@ from modelgen.analysis.figures import (
     plot_states,
 )
 from modelgen.analysis.iri_figure import plot_iri_segments
-from modelgen.analysis.report_page import Page, render
+from modelgen.analysis.report_page import Page, display_unit, general, render
 from modelgen.analysis.roughness import wheel_roughness
 from modelgen.analysis.sensor_gap import DEFAULT_RUN_IN_M, SensorGap, after_run_in, sensor_gap
 from modelgen.codegen.sources import installed_versions
@@ -287,7 +287,7 @@ def write_report(out_dir, measurement: Measurement, estimates: Mapping[str, Esti
             {k: e.u - ref_samples for k, e in estimates.items()}, reference_label=ref_label)
     window = _time_window(measurement, windows, inputs, veh.offsets)
     figures["states.png"] = _states_figure(measurement, estimates, veh, windows, inputs, window)
-    forces = _estimated_forces(estimates, veh)
+    forces = _estimated_forces(estimates, veh, measurement.time)
     figures["loads.png"] = _loads_figure(measurement, forces, veh, inputs, window)
 
     images = {}
@@ -313,10 +313,10 @@ def write_report(out_dir, measurement: Measurement, estimates: Mapping[str, Esti
         shown=list(estimates),
         accuracy=scores, gaps=gaps, gap_note=gap_note, roughness=roughness, loads=loads,
         transfer=transfer, figures=images, inputs=inputs_rows,
-        estimators=[[k, x.method, x.scheme, x.metadata.get("core")]
+        estimators=[[k, x.method, getattr(x, "scheme", "") or "-", x.metadata.get("core")]
                     for k, x in estimates.items()],
         versions=package_versions(), segment_m=float(segment_m), run_in_m=DEFAULT_RUN_IN_M,
-        folded=folded)
+        folded=folded, gap_units=channel_units(measurement))
     target = out / "report.html"
     with atomic_open(target, "w", force=force) as handle:
         handle.write(render(page))
@@ -377,13 +377,45 @@ def _gaps_of(measurement, estimates, metrics, gaps, params) -> tuple[dict[str, S
     return out, "" if out else "No channel of the measurement could be predicted."
 
 
-def _estimated_forces(estimates, veh) -> dict[str, np.ndarray]:
-    """Tyre force (N, n_u) per estimate from its wheel states and road (none without tyres)."""
+def channel_units(measurement: Measurement) -> dict[str, str]:
+    """The SI unit of each sensor channel of the measurement the vehicle knows (from its kind
+    and the coordinate it measures: ``m``, ``rad``, ``m/s``, ``rad/s``, ``m/s^2``,
+    ``rad/s^2``)."""
+    from modelgen.world.sensors import channel_catalog
+
+    if not measurement.channels:
+        return {}
+    try:
+        model = vehicle_of(measurement)
+        catalog = channel_catalog(model, measurement.metadata.get("channels") or ())
+    except (SpecError, DataError, CoreError):
+        return {}
+    out = {}
+    for name in measurement.channels:
+        ch = catalog.get(name)
+        if ch is None:
+            continue
+        base = (model.coordinate_units[model.coordinates.index(ch.of)]
+                if ch.of in model.coordinates else "m")
+        out[name] = {"displacement": base, "deflection": "m", "laser": "m",
+                     "rate": f"{base}/s", "acceleration": f"{base}/s^2"}.get(ch.kind, "")
+    return out
+
+
+def _estimated_forces(estimates, veh, time) -> dict[str, np.ndarray]:
+    """Tyre force (N, n_u) per estimate from its wheel states and road (none without tyres,
+    none for an estimate without states: the inertial profiler's)."""
     forces = {}
     if veh.rows is not None:
         rows = list(veh.rows)
         for k, e in estimates.items():
-            road_rate = (e.zeta - veh.kt * e.u) / veh.ct  # zeta = kt u + ct u' per tyre
+            if e.q_hat is None or e.qd_hat is None:
+                continue
+            zeta = getattr(e, "zeta", None)
+            if zeta is not None:
+                road_rate = (zeta - veh.kt * e.u) / veh.ct  # zeta = kt u + ct u' per tyre
+            else:  # a baseline's road: its rate by central differences
+                road_rate = np.gradient(e.u, np.asarray(time, dtype=float), axis=0)
             forces[k] = tyre_forces(e.q_hat[:, rows], e.qd_hat[:, rows], e.u, road_rate,
                                     veh.kt, veh.ct, veh.static).force
     return forces
@@ -410,8 +442,7 @@ def _peak_loads(measurement, force, veh, inputs, keep):
 
 
 def _states_figure(measurement, estimates, veh, windows, inputs, window):
-    est = next(iter(estimates.values()))
-    coords = est.layout.coordinates
+    coords = vehicle_of(measurement).coordinates
     rows = veh.rows or ()
     first = [inputs.index(w) for w in windows[0][2]] if windows and rows else []
     wheel_cols = [rows[j] for j in first][:2] or list(rows[:2])
@@ -420,7 +451,8 @@ def _states_figure(measurement, estimates, veh, windows, inputs, window):
     labels = [f"{coords[i]} [{inputs[rows.index(i)]}]" if i in rows else coords[i]
               for i in cols]
     truth = None if measurement.truth is None else measurement.truth.q[:, cols]
-    return plot_states(measurement.time, {k: e.q_hat[:, cols] for k, e in estimates.items()},
+    return plot_states(measurement.time, {k: e.q_hat[:, cols] for k, e in estimates.items()
+                                          if e.q_hat is not None},
                        labels, [veh.units[i] for i in cols], truth=truth, window=window)
 
 
@@ -452,19 +484,29 @@ def _input_rows(m: Measurement, ref_label: str | None, veh: _Vehicle
     folded: list[tuple[str, list[str], list[list[Any]]]] = []
     values = meta.get("param_values")
     if isinstance(values, Mapping) and values:
-        folded.append(("Parameter values (SI units)", ["parameter", "value"],
-                       [[k, v] for k, v in values.items()]))
+        try:
+            units = {q.name: q.unit for q in vehicle_of(m).parameters}
+        except (SpecError, DataError, CoreError):
+            units = {}
+        folded.append(("Parameter values", ["parameter", "unit", "value"],
+                       [[k, units.get(k, "SI"), v] for k, v in values.items()]))
     channels = meta.get("channels")
     sigma = meta.get("noise_sigma") if isinstance(meta.get("noise_sigma"), Mapping) else {}
+    ch_units = channel_units(m)
+
+    def noise(name: Any, value: Any) -> list[Any]:
+        factor, unit = display_unit(ch_units.get(str(name), ""))
+        return [unit, None if value is None else general(factor * float(value))]
+
     if isinstance(channels, Sequence) and channels and all(isinstance(c, Mapping)
                                                            for c in channels):
-        folded.append(("Sensor channels", ["channel", "kind", "of / at", "noise sigma (channel "
-                                           "units)"],
+        folded.append(("Sensor channels", ["channel", "kind", "of / at", "unit", "noise sigma"],
                        [[c.get("name"), c.get("kind"), c.get("of", c.get("at")),
-                         sigma.get(c.get("name"), c.get("sigma"))] for c in channels]))
+                         *noise(c.get("name"), sigma.get(c.get("name"), c.get("sigma")))]
+                        for c in channels]))
     elif sigma:
-        folded.append(("Sensor noise", ["channel", "noise sigma (channel units)"],
-                       [[k, v] for k, v in sigma.items()]))
+        folded.append(("Sensor noise", ["channel", "unit", "noise sigma"],
+                       [[k, *noise(k, v)] for k, v in sigma.items()]))
     obstacles = meta.get("obstacles")
     if isinstance(obstacles, Sequence) and obstacles:
         folded.append(("Obstacles", ["type", "start (m)", "length (m)", "height (mm)", "track"],

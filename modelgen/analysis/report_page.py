@@ -61,6 +61,9 @@ class Page:
     estimators : rows (name, method, scheme, core)
     versions : mapping of package to version
     segment_m, run_in_m : float
+    gap_units : mapping of channel to its SI unit (``m``, ``rad``, ``m/s``, ``rad/s``,
+        ``m/s^2``, ``rad/s^2``); the per-channel sensor-gap table shows each row in the unit
+        it names (mm, mrad, mm/s, ... for the small ones)
     """
 
     title: str
@@ -82,6 +85,7 @@ class Page:
     run_in_m: float = 100.0
     folded: Sequence[tuple[str, Sequence[str], Sequence[Sequence[Any]]]] = field(
         default_factory=list)
+    gap_units: Mapping[str, str] = field(default_factory=dict)
 
 
 # ----------------------------------------------------------------------------- numbers
@@ -117,6 +121,17 @@ def corr(value: Any) -> str:
 def percent(fraction: Any) -> str:
     """A fraction as a percentage, to 0.1 %."""
     return "–" if fraction is None else _num(100.0 * float(fraction), 1)
+
+
+#: SI unit -> (factor, display unit): lengths and angles of sensor gaps are small.
+_DISPLAY = {"m": (1e3, "mm"), "rad": (1e3, "mrad"), "m/s": (1e3, "mm/s"),
+            "rad/s": (1e3, "mrad/s"), "m/s^2": (1.0, "m/s^2"), "rad/s^2": (1.0, "rad/s^2")}
+
+
+def display_unit(si_unit: str) -> tuple[float, str]:
+    """(factor, unit) a value in ``si_unit`` is shown in; an unknown unit is shown as it is,
+    with the unit ``SI`` (the channel's own)."""
+    return _DISPLAY.get(si_unit, (1.0, si_unit or "SI"))
 
 
 def general(value: Any) -> str:
@@ -345,12 +360,17 @@ def _accuracy_section(p: Page) -> str:
                             [[n, percent(g.score),
                               str(sum(c.excited for c in g.channels.values()))]
                              for n, g in p.gaps.items()], "gaps"))
-        rows = [[n, ch, general(c.rms), general(c.std), general(c.noise), percent(c.relative),
-                 "yes" if c.excited else "no (not moved by the road)"]
-                for n, g in p.gaps.items() for ch, c in g.channels.items()]
-        parts.append(_details("Per channel (channel units: m, rad, m/s, m/s^2, ...)", _table(
-            ["estimator", "channel", "RMS gap", "std gap", "noise sigma", "std gap / std "
-             "measured (%)", "scored"], rows, "gap-channels")))
+        rows = []
+        for n, g in p.gaps.items():
+            for ch, c in g.channels.items():
+                factor, unit = display_unit(p.gap_units.get(ch, ""))
+                rows.append([n, ch, unit, *(general(factor * v) if v is not None else "–"
+                                            for v in (c.rms, c.std, c.noise)),
+                             percent(c.relative),
+                             "yes" if c.excited else "no (not moved by the road)"])
+        parts.append(_details("Per channel (each row in the unit it names)", _table(
+            ["estimator", "channel", "unit", "RMS gap", "std gap", "noise sigma",
+             "std gap / std measured (%)", "scored"], rows, "gap-channels")))
     return "".join(parts)
 
 

@@ -25,10 +25,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "sensor gap), and a simulated measurement's true road is the reference; --reference "
         "is a reference profile file instead (distance m, then one elevation column in m per "
         "tyre, or one for all).")
-    p.add_argument("estimate", type=Path, help="estimate CSV written by `modelgen estimate`")
+    p.add_argument("estimate", type=Path, help="estimate CSV written by `modelgen estimate` "
+                   "(any estimator: an observer, akf, akf-rts, inertial)")
     p.add_argument("--measurement", type=Path,
                    help="the measurement file the estimate was made from (its sensor channels; "
                    "a simulated one's true_road_<input>_m columns are the reference)")
+    p.add_argument("--speed", type=float, metavar="KMH",
+                   help="constant speed (km/h) of a --measurement without speed_mps/distance_m, "
+                   "as given to `modelgen estimate --speed`")
     p.add_argument("--reference", type=Path, help="reference profile file (m)")
     p.add_argument("--segment", type=float, default=100.0, metavar="M",
                    help="IRI segment length, m (default 100)")
@@ -41,14 +45,15 @@ def run(args: argparse.Namespace) -> int:
     """Write the report; returns the exit code."""
     from modelgen.analysis.report import write_report
     from modelgen.analysis.sensor_gap import SensorGap
-    from modelgen.estimation.estimate_files import load_estimate
+    from modelgen.estimation.baselines import BaselineEstimate
+    from modelgen.estimation.estimate_files import read_estimate
 
-    est, meas = load_estimate(args.estimate)
+    est, meas = read_estimate(args.estimate)
     reference = truth_u = None
     gaps = {}
-    label = f"{est.method}-{est.scheme}"
+    label = est.method if isinstance(est, BaselineEstimate) else f"{est.method}-{est.scheme}"
     if args.measurement:
-        meas, truth_u = _recording(args.measurement, args.estimate, est, meas)
+        meas, truth_u = _recording(args.measurement, args.estimate, est, meas, args.speed)
     elif isinstance(est.metadata.get("sensor_gap"), dict):  # `modelgen estimate --score`
         gaps[label] = SensorGap.from_dict(est.metadata["sensor_gap"])
     if args.reference:
@@ -64,8 +69,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _recording(path: Path, estimate_path: Path, est: object, meas: object
-               ) -> tuple[object, np.ndarray | None]:
+def _recording(path: Path, estimate_path: Path, est: object, meas: object,
+               speed_kmh: float | None = None) -> tuple[object, np.ndarray | None]:
     """The measurement file on the estimate's time base, with the estimate's parameters, and
     its true road (None for a recording)."""
     from dataclasses import replace
@@ -73,7 +78,7 @@ def _recording(path: Path, estimate_path: Path, est: object, meas: object
     from modelgen.errors import DataError
     from modelgen.world.measurement_files import load_measurement, true_road
 
-    rec = load_measurement(path, est.vehicle)  # type: ignore[attr-defined]
+    rec = load_measurement(path, est.vehicle, speed_kmh=speed_kmh)  # type: ignore[attr-defined]
     time = meas.time  # type: ignore[attr-defined]
     if len(rec) != time.size or not np.allclose(rec.time, time, rtol=0, atol=1e-9 * max(
             1.0, float(np.abs(time).max()))):

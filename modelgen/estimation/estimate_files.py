@@ -153,7 +153,8 @@ def load_estimate(path: str | os.PathLike[str]) -> tuple[Estimate, Measurement]:
     vehicle, method = meta.get("vehicle"), meta.get("observer")
     if vehicle and meta.get("estimator") in BASELINES:
         raise DataError(f"{path} is a {meta['estimator']} estimate: reading it back as an "
-                        "Estimate (for `modelgen report`) takes an observer's estimate file")
+                        "Estimate takes an observer's estimate file (read_estimate reads "
+                        "either)")
     if not vehicle or not method:
         raise DataError(f"{path}: not an estimate file (no 'vehicle'/'observer' metadata); "
                         "write it with `modelgen estimate --out FILE.csv`")
@@ -179,4 +180,44 @@ def load_estimate(path: str | os.PathLike[str]) -> tuple[Estimate, Measurement]:
                    np.empty((table.time.size, 0)), zeta, u, q_hat, qd_hat, {}, layout,
                    model.inputs, meta)
     meas = Measurement(model.name, "file", table.time, distance, speed, {}, None, meta)
+    return est, meas
+
+
+def read_estimate(path: str | os.PathLike[str]
+                  ) -> tuple[Estimate | BaselineEstimate, Measurement]:
+    """Read any estimator's estimate CSV back: an observer's as :func:`load_estimate`, a
+    baseline's (``akf``, ``akf-rts``, ``inertial``) as a
+    :class:`~modelgen.estimation.baselines.BaselineEstimate` (its states when the file has
+    them), with a truth-less Measurement on its time base.
+
+    Raises
+    ------
+    DataError
+        Naming the file: missing, not an estimate, or columns missing.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(f"{path}: no such estimate file")
+    table = read_measurement_csv(path)
+    meta = decode_metadata(table.metadata)
+    if not (meta.get("vehicle") and meta.get("estimator") in BASELINES):
+        return load_estimate(path)
+    model = recorded_vehicle(meta, str(path))
+    cols = table.columns
+    names = ["distance_m"] + [f"road_{n}_m" for n in model.inputs]
+    missing = [n for n in names if n not in cols]
+    if missing:
+        raise DataError(f"{path}: estimate columns missing: {missing}")
+    pairs = list(zip(model.coordinates, model.coordinate_units, strict=True))
+    states = [coordinate_channel(c, s) for c, s in pairs] + [rate_channel(c, s) for c, s in pairs]
+    q_hat = qd_hat = None
+    if all(n in cols for n in states):
+        X = np.column_stack([cols[n] for n in states])
+        q_hat, qd_hat = X[:, :len(pairs)], X[:, len(pairs):]
+    distance = np.asarray(cols["distance_m"], float)
+    u = np.column_stack([cols[f"road_{n}_m"] for n in model.inputs])
+    est = BaselineEstimate(str(meta["estimator"]), table.time, distance, u, model.inputs,
+                           q_hat, qd_hat, meta, model.name)
+    meas = Measurement(model.name, "file", table.time, distance,
+                       np.gradient(distance, table.time), {}, None, meta)
     return est, meas
