@@ -91,12 +91,15 @@ def run(args: argparse.Namespace) -> int:
     if args.method == "spectral":
         return _spectral(args, drives, model, start, free)
     roads = None
+    stages: list[str] = []
     if args.road is not None:
         roads = [_known_road(args.road, m, model, start) for m in drives]
     result = identify_drives(drives, model, start, free, roads,
                              _band(args.band) if args.band else None,
-                             bootstrap=args.bootstrap, verbose=args.ipopt, progress=log.info)
+                             bootstrap=args.bootstrap, verbose=args.ipopt, progress=stages.append)
     result = _accepted(args, result)
+    for line in stages:  # only once accepted: an error is the one line a refusal prints
+        log.info(line)
     write_parameter_toml(args.out, result, model, args.force)
     if args.json:
         print(json.dumps({
