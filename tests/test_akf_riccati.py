@@ -54,6 +54,9 @@ def test_stationary_gain_at_every_rate_solves_the_dare(vehicle, speed, sigma):
     for rate in RATES:
         km = kalman_model(lin, 1.0 / rate, speed, "C", sig, rows=rows)
         assert _dare_residual(km) < 1e-8, rate
+        # what the filter states about it (the estimate's metadata carries it)
+        assert km.riccati["method"] in ("schur", "doubling")
+        assert km.riccati["residual"] == pytest.approx(_dare_residual(km), rel=0.5, abs=1e-14)
         # the stabilizing solution: the filter's closed loop A (I - K H) is stable
         closed = km.Ad @ (np.eye(km.Ad.shape[0]) - km.K @ km.H)
         assert np.max(np.abs(np.linalg.eigvals(closed))) < 1.0, rate

@@ -59,7 +59,7 @@ Runtime-safe: NumPy and SciPy only (the linear model comes from the compiled cor
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -91,6 +91,10 @@ class KalmanModel:
     J : ndarray, (n_x, n_x)
         Stationary RTS smoother gain.
     n_q, n_u : int
+    riccati : dict
+        How P was found: ``method`` (``schur`` or ``doubling``), the relative DARE
+        ``residual`` and the closed loop's ``spectral_radius``
+        (:func:`~modelgen.estimation.baselines.riccati.stationary_covariance`).
     """
 
     Ad: Array
@@ -102,6 +106,7 @@ class KalmanModel:
     J: Array
     n_q: int
     n_u: int
+    riccati: dict[str, Any] = field(default_factory=dict)
 
 
 def road_noise(road_class: str, speed: float, corner: float = DEFAULT_CORNER
@@ -196,13 +201,16 @@ def kalman_model(lin: Any, dt: float, speed: float, road_class: str, sigmas: Arr
     R = np.diag(np.maximum(sig, 1e-9) ** 2 + extra)
     # Yaw-like coordinates without stiffness make Qd singular in places; a tiny regularization
     # keeps the Riccati solver's pencil well posed without changing the gains measurably.
-    P = stationary_covariance(Ad, H, Qd + 1e-18 * np.eye(Ad.shape[0]), R,
-                              what=f"the augmented Kalman filter at dt = {dt!r} s").P
+    sol = stationary_covariance(Ad, H, Qd + 1e-18 * np.eye(Ad.shape[0]), R,
+                                what=f"the augmented Kalman filter at dt = {dt!r} s")
+    P = sol.P
     S = H @ P @ H.T + R
     K = np.linalg.solve(S, H @ P).T
     Pf = P - K @ H @ P
     J = np.linalg.solve(P, Ad @ Pf).T  # Pf Ad^T P^-1 (P symmetric)
-    return KalmanModel(Ad, Qd, H, R, P, K, J, n, m)
+    return KalmanModel(Ad, Qd, H, R, P, K, J, n, m,
+                       {"method": sol.method, "residual": sol.residual,
+                        "spectral_radius": sol.spectral_radius})
 
 
 #: Kind codes of :func:`channel_rows`: what a raw channel measures of the state [q, q', u].
@@ -366,6 +374,7 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
                             X[:, :n], X[:, n:2 * n],
                             {"road_class": rc, "road_model": road_model, "sigmas": sig.tolist(),
                              "model_noise": model_noise, "measurement": used,
+                             "riccati": km.riccati,
                              "gaps": {"missing_samples": missing, "bridge": "interpolate"},
                              "sensors": {"verdict": verdict.verdict, "inputs": verdict.inputs,
                                          "channels": list(verdict.channels)},
