@@ -149,3 +149,17 @@ def test_the_spectral_fit_names_what_the_spectrum_does_not_determine():
     out = _spectral_undetermined(fit, ["m_u", "k_s", "c_t"])
     assert set(out) == {"m_u", "c_t"}
     assert "bound" in out["m_u"] and "barely depends" in out["c_t"]
+
+
+def test_the_spectral_fit_refuses_a_drive_too_short_for_its_spectrum(body_drive):
+    """15 s: the Welch estimate of so short a drive is mostly its own scatter (measured: rms
+    log error 0.70, the stiffness +50 % for a true +20 %)."""
+    from modelgen.errors import DataError
+    from modelgen.identification.spectral import MIN_DRIVE_S, identify_spectrum
+
+    meas = scenario("quarter-car", sensors=body_drive.sensors, length_m=300.0,
+                    rate_hz=100.0).simulate()
+    assert len(meas) * meas.dt < MIN_DRIVE_S
+    model = load_model("quarter_car")
+    with pytest.raises(DataError, match="too short for the spectral fit"):
+        identify_spectrum(meas, model, model.load_parameters("passenger"))

@@ -45,6 +45,12 @@ Array = NDArray[np.float64]
 DEFAULT_BAND_HZ = (0.5, 30.0)
 ISO_BAND = (0.011, 2.83)  # cycles/m
 SEGMENT_S = 8.0
+#: The shortest drive the spectral fit takes (s): its held-back fifth must hold at least one
+#: and a half Welch segments. Measured (quarter car, body accelerometer, suspension +20 %,
+#: unsprung mass -20 %): 15 s and 25 s drives gave rms log errors of 0.70 and 0.31 and the
+#: stiffness +50 % / the unsprung mass -31 % with held-back scores no better than noise; an
+#: 80 s drive every value within 3.2 % of the truth.
+MIN_DRIVE_S = 60.0
 #: The fit's bound on each log ratio to the start value (x20 either way).
 Z_BOUND = 3.0
 #: The largest 1-sigma uncertainty of a parameter's log ratio (about +-30 %) still counted
@@ -121,6 +127,11 @@ def identify_spectrum(meas: object, model: VehicleModel, start: ParameterSet,
     row = channel_rows(model, [ch], geometry, start.values)[0, 2:]
     fs = 1.0 / float(meas.dt)
     x = np.asarray(meas.channels[ch.name], float)
+    if len(x) / fs < MIN_DRIVE_S:
+        raise DataError(f"{meas.metadata.get('source', 'the drive')}: {len(x) / fs:.1f} s is too "
+                        f"short for the spectral fit (at least {MIN_DRIVE_S:g} s: the spectrum of "
+                        f"a shorter drive is mostly the estimate's own scatter); give a longer "
+                        "drive")
     speed = float(np.mean(meas.speed))
     low, high = max(band[0], ISO_BAND[0] * speed), min(band[1], 0.45 * fs, ISO_BAND[1] * speed)
     # the sensor's white noise, one-sided PSD from its stated sigma
