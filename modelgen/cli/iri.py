@@ -17,8 +17,10 @@ def register(subparsers) -> None:
         "iri", help="IRI of a road profile per segment (m/km)",
         description="International Roughness Index (ASTM E1926 golden quarter car at 80 km/h) of "
         "a longitudinal profile: a text or CSV file of distance [m] and elevation [m], '#' "
-        "comments and one header line allowed. Irregular sampling is computed exactly, without "
-        "resampling.")
+        "comments and one header line allowed; a file with a distance_m column (an estimate "
+        "of `modelgen estimate`) is read against it, skipping the rows the estimate marks not "
+        "valid and those where the distance does not advance (a warning counts them). "
+        "Irregular sampling is computed exactly, without resampling.")
     p.add_argument("profile", metavar="PROFILE", help="profile file (distance m, elevation)")
     p.add_argument("--segment", type=float, default=100.0, metavar="M",
                    help="segment length in m (default 100)")
@@ -57,7 +59,8 @@ def run(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         profile = read_profile(args.profile, column=args.column, units=args.units)
-        result = iri_segments(profile.distance, profile.elevation, args.segment, start=args.start,
+        start = args.start if args.start is not None else profile.start
+        result = iri_segments(profile.distance, profile.elevation, args.segment, start=start,
                               step=args.step, moving_average=_MA[args.moving_average],
                               integration=args.integration)
     for w in caught:

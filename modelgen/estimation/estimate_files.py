@@ -22,6 +22,7 @@ import numpy as np
 from modelgen.errors import DataError, SpecError
 from modelgen.estimation.baselines import BASELINES, BaselineEstimate
 from modelgen.estimation.estimate import Estimate
+from modelgen.estimation.gaps import valid_from_record
 from modelgen.estimation.inputs import recorded_vehicle
 from modelgen.io.csv import read_measurement_csv, write_measurement_csv
 from modelgen.io.erd import profile_from_arrays, write_erd
@@ -175,8 +176,12 @@ def load_estimate(path: str | os.PathLike[str]) -> tuple[Estimate, Measurement]:
     qd_hat = block([rate_channel(c, s) for c, s in pairs])
     distance = block(["distance_m"])[:, 0]
     speed = np.gradient(distance, table.time)
+    try:  # the samples the estimate marks not valid (gaps), from its header
+        valid = valid_from_record(meta.get("gaps"), table.time.size)
+    except DataError as exc:
+        raise DataError(f"{path}: {exc}") from None
     est = Estimate(model.name, str(method), str(meta.get("scheme", "?")), table.time, distance,
                    np.empty((table.time.size, 0)), zeta, u, q_hat, qd_hat, {}, layout,
-                   model.inputs, meta)
+                   model.inputs, meta, valid)
     meas = Measurement(model.name, "file", table.time, distance, speed, {}, None, meta)
     return est, meas

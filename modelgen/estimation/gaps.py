@@ -87,10 +87,38 @@ class GapPlan:
         return bool(self.missing.any())
 
     def record(self, dt: float) -> dict[str, object]:
-        """Plain data for an estimate's metadata."""
-        return {"missing_samples": int(self.missing.any(axis=1).sum()),
+        """Plain data for an estimate's metadata: the counts, the restarts, the number of
+        gaps (runs of samples with a coordinate missing) and their total length (s), and the
+        runs of samples not valid as ``[first, end)`` sample indices (``invalid_runs``, what
+        :func:`valid_from_record` reads back from an estimate file)."""
+        row = self.missing.any(axis=1)
+        return {"missing_samples": int(row.sum()),
                 "invalid_samples": int((~self.valid).sum()), "longest_gap_s": self.longest_s,
-                "restarts_s": [round(k * dt, 9) for k in self.restarts]}
+                "restarts_s": [round(k * dt, 9) for k in self.restarts],
+                "gaps": len(_runs(row)), "gap_s": round(float(row.sum()) * dt, 9),
+                "invalid_runs": [[int(a), int(b)] for a, b in _runs(~self.valid)]}
+
+
+def valid_from_record(record: Any, samples: int) -> NDArray[np.bool_] | None:
+    """The per-sample validity (N,) of an estimate from its ``gaps`` metadata (its
+    ``invalid_runs``), None when the record has none (no gaps, or a file written before the
+    runs were recorded).
+
+    Raises
+    ------
+    DataError
+        When a run lies outside the N samples (the record is not this file's).
+    """
+    runs = record.get("invalid_runs") if isinstance(record, dict) else None
+    if runs is None:
+        return None
+    valid = np.ones(samples, dtype=bool)
+    for run in runs:
+        a, b = (int(v) for v in run)
+        if not 0 <= a < b <= samples:
+            raise DataError(f"gaps: invalid run [{a}, {b}) lies outside the {samples} samples")
+        valid[a:b] = False
+    return valid
 
 
 def _runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:

@@ -59,7 +59,7 @@ def _process(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveRe
     if streamable:
         first = _first_piece(path, config)
         if first is not None:
-            return _streamed(path, digest, config, out, first)
+            return _streamed(path, digest, config, out, *first)
     return _whole(path, digest, config, out)
 
 
@@ -89,8 +89,9 @@ def _chunk_rows(meas: Any, config: BatchConfig) -> int:
     return max(2, int(round(config.chunk_s / meas.dt)))
 
 
-def _first_piece(path: Path, config: BatchConfig) -> Any:
-    """The first piece when the drive can be streamed (direct channels), else None."""
+def _first_piece(path: Path, config: BatchConfig) -> tuple[Any, tuple[str, ...]] | None:
+    """The first piece and the channels the observer reads, when the drive can be streamed
+    (direct channels), else None."""
     from modelgen.estimation.preprocess import reconstruction
     from modelgen.world.measurement_files import iter_measurement
 
@@ -103,18 +104,34 @@ def _first_piece(path: Path, config: BatchConfig) -> Any:
         raise
     piece, model, params = _setup(piece, where, config)
     plan = reconstruction(piece, model, params)
-    return piece if plan.direct else None
+    return (piece, plan.channels) if plan.direct else None
 
 
-def _streamed(path: Path, digest: str, config: BatchConfig, out: Path, first: Any
-              ) -> DriveResult:
+def _has_gaps(piece: Any, used: tuple[str, ...]) -> bool:
+    """Whether a channel the observer reads (all channels, when one of those is not a column
+    of the piece under that name) holds a NaN."""
+    names = used if all(n in piece.channels for n in used) else tuple(piece.channels)
+    return any(np.isnan(np.asarray(piece.channels[n], dtype=float)).any() for n in names)
+
+
+def _streamed(path: Path, digest: str, config: BatchConfig, out: Path, first: Any,
+              used: tuple[str, ...]) -> DriveResult:
     from modelgen.estimation.estimate_files import stream_estimate_csv
     from modelgen.world.measurement_files import iter_measurement
 
     where = str(path)
     rows = _chunk_rows(first, config)
-    speed = np.concatenate([p.speed for p in iter_measurement(path, config.vehicle,
-                                                              config.speed_kmh, rows)])
+    speeds, gaps = [], False
+    for piece in iter_measurement(path, config.vehicle, config.speed_kmh, rows):
+        speeds.append(piece.speed)
+        gaps = gaps or _has_gaps(piece, used)
+    if gaps:
+        # ``estimate`` bridges a gap by interpolating across it and restarts after a long one,
+        # both looking at the samples after it (and fills a wheel's road from its track
+        # partner a wheelbase ahead): a piece cannot, so a drive with gaps is run whole
+        return _whole(path, digest, config, out)
+    speed = np.concatenate(speeds)
+    del speeds
     _, model, params = _setup(first, where, config)
     obs = _observer(model, params, config, first.dt, float(np.mean(speed)))
 

@@ -50,12 +50,16 @@ class Profile:
         Name of the elevation column (from the header, or ``"column N"``).
     source : str
         The file it came from.
+    start : float or None
+        The distance of the file's first row [m] when rows before the first kept one were
+        skipped (a recording's rows not valid, :func:`profile_rows`): segments start there.
     """
 
     distance: np.ndarray
     elevation: np.ndarray
     name: str
     source: str
+    start: float | None = None
 
 
 def as_profile(distance, elevation, what: str = "profile") -> tuple[np.ndarray, np.ndarray]:
@@ -97,6 +101,34 @@ def as_profile(distance, elevation, what: str = "profile") -> tuple[np.ndarray, 
         raise DataError(f"{what}: distance[{i}] = {x[i]:.12g} m {kind} distance[{i - 1}] = "
                         f"{x[i - 1]:.12g} m; distances must increase strictly (no duplicates)")
     return x, z
+
+
+def profile_rows(distance, valid=None) -> np.ndarray:
+    """The rows of a recorded profile (a drive's estimate) a distance-domain metric may use.
+
+    A recording sampled in time holds rows its estimator marks not valid (gaps, settling
+    after a restart) and rows where the distance does not advance (a standstill). Kept are the
+    valid rows whose distance exceeds that of every earlier kept row.
+
+    Parameters
+    ----------
+    distance : array_like, shape (N,)
+        Distance [m] per row, in time order.
+    valid : array_like of bool, shape (N,), optional
+        The estimate's validity per row (None: every row is).
+
+    Returns
+    -------
+    ndarray of bool, shape (N,)
+    """
+    d = np.asarray(distance, dtype=float)
+    keep = np.isfinite(d) if valid is None else np.asarray(valid, dtype=bool) & np.isfinite(d)
+    idx = np.flatnonzero(keep)
+    if idx.size:
+        dk = d[idx]
+        before = np.maximum.accumulate(np.concatenate([[-np.inf], dk[:-1]]))
+        keep[idx[~(dk > before)]] = False
+    return keep
 
 
 def looks_like_millimetres(distance, elevation) -> bool:
@@ -175,13 +207,19 @@ def _split(line: str, delimiter: str | None) -> list[str]:
     return [f.strip().strip('"').strip("'") for f in line.split(delimiter)]
 
 
-def _read_table(path: Path) -> tuple[np.ndarray, list[str] | None, list[int]]:
-    """The numeric rows (N, width), the header fields (or None) and each row's line number."""
+def _read_table(path: Path) -> tuple[np.ndarray, list[str] | None, list[int], dict[str, str]]:
+    """The numeric rows (N, width), the header fields (or None), each row's line number and
+    the ``# key: value`` lines before the data (a modelgen file's metadata)."""
     text = path.read_text(encoding="utf-8-sig", errors="replace")
     header: list[str] | None = None
     rows: list[list[float]] = []
     lines: list[int] = []
+    meta: dict[str, str] = {}
     for number, raw in enumerate(text.splitlines(), start=1):
+        if header is None and not rows and raw.startswith("#") and ":" in raw:
+            key, value = raw[1:].split(":", 1)
+            meta.setdefault(key.strip(), value.strip())
+            continue
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue
@@ -203,7 +241,7 @@ def _read_table(path: Path) -> tuple[np.ndarray, list[str] | None, list[int]]:
     if not rows:
         raise DataError(f"{path}: no data rows (the file is empty or holds only comments and a "
                         f"header); expected lines of 'distance elevation'")
-    return np.array(rows), header, lines
+    return np.array(rows), header, lines, meta
 
 
 def _checked(path: Path, x: np.ndarray, z: np.ndarray, lines: list[int]) -> None:
@@ -225,19 +263,81 @@ def _checked(path: Path, x: np.ndarray, z: np.ndarray, lines: list[int]) -> None
         raise DataError(f"{path}: only one data row; a profile needs at least 2")
 
 
+#: Header names (lower case) of a distance column [m]; a recording's is ``distance_m``.
+DISTANCE_NAMES = ("distance_m", "distance", "distance [m]", "distance (m)", "x_m", "station_m",
+                  "chainage_m")
+
+
+def _is_time(name: str) -> bool:
+    n = name.lower()
+    return n.startswith("time") or n in ("t", "t_s", "timestamp")
+
+
+def _distance_index(path: Path, width: int, header: list[str] | None) -> int:
+    """The distance column: one named so (:data:`DISTANCE_NAMES`), else the first of a
+    two-column file (or of a file without header); DataError naming the columns otherwise."""
+    if header is None:
+        return 0
+    lower = [h.lower() for h in header]
+    found = next((lower.index(n) for n in DISTANCE_NAMES if n in lower), None)
+    if found is not None:
+        return found
+    if width == 2 and not _is_time(header[0]):
+        return 0
+    what = (f"column {header[0]!r} is time, not distance" if _is_time(header[0]) else
+            f"{width} columns and none is a distance")
+    raise DataError(f"{path}: {what} (columns: {', '.join(header)}); a profile needs a "
+                    f"distance column in m named distance_m (as `modelgen estimate` writes) or "
+                    f"distance, or two columns: distance, elevation")
+
+
 def _read_text(path: Path, column: str | None) -> Profile:
-    data, header, lines = _read_table(path)
-    index, name = _pick_column(path, data.shape[1], header, column)
-    x, z = data[:, 0], data[:, index]
+    data, header, lines, meta = _read_table(path)
+    at = _distance_index(path, data.shape[1], header)
+    index, name = _pick_column(path, data.shape[1], header, column, at)
+    x, z = data[:, at], data[:, index]
+    if header is not None and any(_is_time(h) for h in header) and data.shape[0] >= 2:
+        return _recorded(path, x, z, name, meta, lines)
     _checked(path, x, z, lines)
     return Profile(x, z, name, str(path))
+
+
+def _recorded(path: Path, x: np.ndarray, z: np.ndarray, name: str, meta: dict[str, str],
+              lines: list[int]) -> Profile:
+    """A profile from a time-sampled recording (an estimate): the rows :func:`profile_rows`
+    keeps, with a ProfileWarning counting the others."""
+    from modelgen.io.metadata import decode_metadata
+
+    gaps = decode_metadata({k: v for k, v in meta.items() if k == "gaps"}).get("gaps")
+    valid = None
+    runs = gaps.get("invalid_runs") if isinstance(gaps, dict) else None
+    if runs is not None:
+        valid = np.ones(x.size, dtype=bool)
+        for a, b in runs:
+            valid[max(int(a), 0):min(int(b), x.size)] = False
+    elif isinstance(gaps, dict) and gaps.get("invalid_samples"):
+        raise DataError(f"{path}: the estimate has {gaps['invalid_samples']} rows not valid "
+                        "(gaps) but does not say which; estimate it again with this modelgen")
+    keep = profile_rows(x, valid)
+    if keep.all():
+        _checked(path, x, z, lines)
+        return Profile(x, z, name, str(path))
+    invalid = 0 if valid is None else int((~valid).sum())
+    still = int((~keep).sum()) - invalid
+    warnings.warn(ProfileWarning(
+        f"{path}: {int((~keep).sum())} of {x.size} rows skipped: {invalid} the estimate marks "
+        f"not valid (gaps, settling after a restart), {still} where the distance does not "
+        f"advance (standstill); the IRI bridges them linearly"), stacklevel=3)
+    kept = [lines[i] for i in np.flatnonzero(keep)]
+    _checked(path, x[keep], z[keep], kept)
+    return Profile(x[keep], z[keep], name, str(path), start=float(x[0]))
 
 
 def read_tracks(path: str | PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
     """A road file of two or three columns: distance (N,) m and elevation (N,) m, or the left
     and right tracks (N, 2) m. Same syntax and errors as :func:`read_profile`."""
     path = Path(path)
-    data, _, lines = _read_table(path)
+    data, _, lines, _ = _read_table(path)
     if data.shape[1] not in (2, 3):
         raise DataError(f"{path}: {data.shape[1]} columns; a road file has distance [m] and "
                         "elevation [m], or distance, left and right [m]")
@@ -255,17 +355,22 @@ def _is_number(field: str) -> bool:
 
 
 def _pick_column(path: Path, width: int, header: list[str] | None,
-                 column: str | None) -> tuple[int, str]:
+                 column: str | None, distance: int = 0) -> tuple[int, str]:
+    """The elevation column (index, name): ``column`` by name or 1-based number, any but the
+    distance column (index ``distance``)."""
     names = header or [f"column {i + 1}" for i in range(width)]
+    others = [n for i, n in enumerate(names) if i != distance]
+    numbers = (f"a number from 2 to {width}" if distance == 0 else
+               f"a number from 1 to {width} but {distance + 1} (the distance)")
     if column is None:
         if width != 2:
             raise DataError(f"{path}: {width} columns; a profile file has two (distance m, "
                             f"elevation m), or choose the elevation column by name or number "
-                            f"(--column) among {names[1:]}")
-        return 1, names[1]
-    if column in names[1:]:
-        return names.index(column, 1), column
-    if column.isdigit() and 2 <= int(column) <= width:
+                            f"(--column) among {others}")
+        return 1 - distance, names[1 - distance]
+    if column in others:
+        return next(i for i, n in enumerate(names) if n == column and i != distance), column
+    if column.isdigit() and 1 <= int(column) <= width and int(column) - 1 != distance:
         return int(column) - 1, names[int(column) - 1]
-    raise DataError(f"{path}: no elevation column {column!r}; choose one of {names[1:]} or a "
-                    f"number from 2 to {width}")
+    raise DataError(f"{path}: no elevation column {column!r}; choose one of {others} or "
+                    f"{numbers}")
