@@ -93,6 +93,8 @@ def run(args: argparse.Namespace) -> int:
     log.info("batch %s: %d drives run (%d streamed), %d skipped as done, %d failed; %d summary "
              "rows in %s", args.out, report.done, report.streamed, report.skipped,
              len(report.failed), report.rows, args.out / "summary.parquet")
+    for _, message in report.warnings:  # the message names the drive
+        log.warning("modelgen batch: warning: %s", message)
     for name, message in report.failed:
         print(f"modelgen batch: {name}: failed: {message}", file=sys.stderr)
     return 1 if report.failed else 0

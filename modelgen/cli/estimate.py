@@ -82,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
     from modelgen.errors import DataError
     from modelgen.estimation.baselines import BASELINES, run_baseline
     from modelgen.estimation.estimate_files import save_estimate
+    from modelgen.estimation.gaps import drive_warning
     from modelgen.estimation.inputs import recorded_parameters, recorded_vehicle
     from modelgen.estimation.observer import Observer
     from modelgen.io.atomic import check_writable
@@ -141,6 +142,9 @@ def run(args: argparse.Namespace) -> int:
                  ", as the measurement file names" if named else
                  ", the vehicle's default (the measurement names none; pass --params)")
     log.info("wrote %s: %s on %d samples", args.out, label, len(meas))
+    note = drive_warning(where, est.metadata, est.distance, meas.dt)
+    if note:
+        log.warning("modelgen estimate: warning: %s", note)
     return 0
 
 

@@ -59,8 +59,7 @@ def run(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         profile = read_profile(args.profile, column=args.column, units=args.units)
-        start = args.start if args.start is not None else profile.start
-        result = iri_segments(profile.distance, profile.elevation, args.segment, start=start,
+        result = iri_segments(profile.distance, profile.elevation, args.segment, start=args.start,
                               step=args.step, moving_average=_MA[args.moving_average],
                               integration=args.integration)
     for w in caught:

@@ -263,3 +263,41 @@ def run_bridged(run: Callable[[Array, Array | None], tuple[Array, Array]],
         state = X[-1]
         k = end
     return np.vstack(states), np.vstack(outs)
+
+
+def drive_warning(where: str, metadata: Any, distance: Any, dt: float) -> str | None:
+    """The one line a user reads about a drive's gaps, restarts and standstill, or None.
+
+    Parameters
+    ----------
+    where : str
+        The drive (its file), first in the line.
+    metadata : dict
+        The estimate's metadata: its ``gaps`` record (:meth:`GapPlan.record`), if any.
+    distance : array_like, shape (N,)
+        The estimate's distance (m): samples where it does not advance are a standstill.
+    dt : float
+        The sample time (s).
+    """
+    parts = []
+    gaps = (metadata or {}).get("gaps") if isinstance(metadata, dict) else None
+    if isinstance(gaps, dict) and gaps.get("missing_samples"):
+        count = gaps.get("gaps")
+        total = gaps.get("gap_s", gaps["missing_samples"] * dt)
+        longest = gaps.get("longest_gap_s")
+        parts.append(f"{count if count is not None else 'some'} gap(s) in the channels, "
+                     f"{total:.3f} s in all" +
+                     (f" (longest {longest:.3f} s)" if longest is not None else "") +
+                     f", bridged by {gaps.get('bridge', 'interpolation')}")
+        restarts = gaps.get("restarts_s") or []
+        shown = ", ".join(f"{t:g}" for t in restarts[:5]) + (", ..." if len(restarts) > 5 else "")
+        parts.append(f"{len(restarts)} restart(s) of the estimator" +
+                     (f" at {shown} s from the start" if restarts else ""))
+        if gaps.get("invalid_samples") is not None:
+            parts.append(f"{gaps['invalid_samples']} samples marked not valid")
+    d = np.asarray(distance, dtype=float)
+    still = int(np.count_nonzero(np.diff(d) <= 0)) if d.size > 1 else 0
+    if still:
+        parts.append(f"{still} samples ({still * dt:.3f} s) at standstill (distance not "
+                     "advancing)")
+    return f"{where}: " + "; ".join(parts) if parts else None

@@ -45,6 +45,8 @@ class BatchReport:
     failed: list[tuple[str, str]] = field(default_factory=list)
     rows: int = 0
     streamed: int = 0
+    #: (drive, the one line on its gaps, restarts or standstill) of the drives that had some
+    warnings: list[tuple[str, str]] = field(default_factory=list)
 
 
 def _task(path: str, digest: str, config: dict[str, Any], estimate: str,
@@ -106,6 +108,8 @@ def run_batch(inputs: list[Path], config: BatchConfig, out_dir: Path, *, workers
                        "result": result.name})
     report.failed = [(Path(d["file"]).name, d["message"]) for d in drives
                      if d["status"] != "ok"]
+    report.warnings = [(Path(d["file"]).name, d["message"]) for d in drives
+                       if d["status"] == "ok" and d["message"]]
     write_summary(out_dir, rows)
     if geojson is not None:
         write_geojson(Path(geojson), records)

@@ -20,8 +20,10 @@ from typing import Any
 import numpy as np
 
 from modelgen.errors import DataError, ModelgenError
+from modelgen.estimation.gaps import drive_warning
 from modelgen.fleet.config import BatchConfig
 from modelgen.fleet.segments import drive_rows, failed_row, segment_paths
+from modelgen.io.profile_text import profile_rows
 
 #: Samples above which a drive that cannot be streamed is refused (about 2.3 GB of estimate
 #: for the full car at float64).
@@ -138,6 +140,8 @@ def _streamed(path: Path, digest: str, config: BatchConfig, out: Path, first: An
     keep = _Accumulator(model, params, len(speed), config.segment_m)
     del speed
 
+    keep.start = _drive_start(first)
+
     def pieces() -> Any:
         for piece in iter_measurement(path, config.vehicle, config.speed_kmh, rows):
             keep.add_position(piece)
@@ -149,7 +153,8 @@ def _streamed(path: Path, digest: str, config: BatchConfig, out: Path, first: An
             keep.add(est)
     except DataError as exc:
         raise DataError(f"{where}: {exc}") from None
-    return _result(path, digest, config, model, params, keep, True, out)
+    note = drive_warning(path.name, {}, keep.distance[:keep.filled], first.dt)
+    return _result(path, digest, config, model, params, keep, True, out, note or "")
 
 
 def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResult:
@@ -187,9 +192,22 @@ def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResu
         est.metadata["self_identified"] = identified
     save_estimate(out, est, model.coordinate_units, force=True, coordinates=model.coordinates)
     keep = _Accumulator(model, params, len(meas), config.segment_m)
+    kept = np.flatnonzero(profile_rows(est.distance, getattr(est, "valid", None)))
+    if kept.size:  # the segments start at the first valid sample, as the IRI's
+        keep.segments.d0 = float(est.distance[kept[0]])
     keep.add_position(meas)
     keep.add(est)
-    return _result(path, digest, config, model, params, keep, False, out)
+    keep.start = _drive_start(meas)
+    note = drive_warning(path.name, est.metadata, est.distance, meas.dt)
+    return _result(path, digest, config, model, params, keep, False, out, note or "")
+
+
+def _drive_start(meas: Any) -> str:
+    """The drive's start date-time as its file states it (metadata ``start_time``,
+    ``start_utc`` or ``recorded_at``), else empty."""
+    meta = getattr(meas, "metadata", None) or {}
+    return next((str(meta[k]) for k in ("start_time", "start_utc", "recorded_at")
+                 if meta.get(k)), "")
 
 
 class _Accumulator:
@@ -206,11 +224,14 @@ class _Accumulator:
 
         linear, static, self.geometry = compiled_model(model, params)
         self.distance = np.empty(samples)
+        self.time = np.empty(samples)
+        self.valid = np.ones(samples, dtype=bool)
         self.u = np.empty((samples, len(model.inputs)))
         self.filled = 0
         self.segment_m = float(segment_m)
         self.segments = _SegmentStats(self.segment_m)
         self.ltr = _LoadTransfer(linear, static, axle_pairs(model.inputs), self.segments)
+        self.start = ""  # the drive's start date-time, when its file states one
         self.lat: list[np.ndarray] = []  # float32 offsets from the first position
         self.lon: list[np.ndarray] = []
         self.origin: tuple[float, float] | None = None
@@ -240,6 +261,9 @@ class _Accumulator:
         n = len(est.time)
         k = slice(self.filled, self.filled + n)
         self.distance[k] = est.distance
+        self.time[k] = est.time
+        if getattr(est, "valid", None) is not None:
+            self.valid[k] = est.valid
         self.u[k] = est.u  # a copy: est.u is a view of the piece's whole output array
         self.filled += n
         diag = getattr(est, "diagnostics", None) or {}
@@ -378,12 +402,16 @@ class _LoadTransfer:
 
 
 def _result(path: Path, digest: str, config: BatchConfig, model: Any, params: Any,
-            keep: _Accumulator, streamed: bool, out: Path) -> DriveResult:
+            keep: _Accumulator, streamed: bool, out: Path, note: str = "") -> DriveResult:
     distance, u = keep.distance[:keep.filled], keep.u[:keep.filled]
     keep.ltr.finish()
     tracks = dict(zip(model.inputs, keep.geometry.tracks, strict=True))
     position = keep.position()
+    n = keep.filled
+    info = {"vehicle": model.name, "drive_start": keep.start,
+            "drive_start_s": float(keep.time[0]) if n else float("nan")}
     rows = drive_rows(path.name, digest, distance, u, tuple(model.inputs), tracks,
-                      keep.segments, keep.ltr.pairs, config.segment_m, position)
+                      keep.segments, keep.ltr.pairs, config.segment_m, position,
+                      time=keep.time[:n], valid=keep.valid[:n], info=info)
     paths = segment_paths(distance, position, rows) if position is not None else None
-    return DriveResult(rows, "ok", "", streamed, str(out), paths)
+    return DriveResult(rows, "ok", note, streamed, str(out), paths)

@@ -12,8 +12,11 @@ from modelgen.io.atomic import atomic_open, atomic_path
 
 _FLOATS = {"start_m", "end_m", "iri_m_per_km", "gd_n0_m3", "energy_po_m2", "energy_mo_m2",
            "energy_go_m2", "peak_abs_ltr", "residual_rms", "start_lat_deg", "start_lon_deg",
-           "end_lat_deg", "end_lon_deg"}
+           "end_lat_deg", "end_lon_deg", "drive_start_s", "valid_share", "mean_speed_mps"}
 _INTS = {"segment", "samples"}
+#: The segment's own summary columns a GeoJSON feature carries beside the IRI per track.
+GEOJSON_COLUMNS = ("status", "message", "vehicle", "drive_start", "drive_start_s", "samples",
+                   "valid_share", "mean_speed_mps")
 
 
 def write_summary(out_dir: Path, rows: list[dict[str, Any]]) -> tuple[Path, Path]:
@@ -40,22 +43,24 @@ def write_summary(out_dir: Path, rows: list[dict[str, Any]]) -> tuple[Path, Path
 
 def write_geojson(path: Path, drives: list[dict[str, Any]]) -> Path:
     """A GeoJSON FeatureCollection: one LineString per drive segment (lon, lat), with the
-    segment's IRI per wheel track (the mean over the tyres in that track, m/km), its ISO 8608
-    classes and its distance range as properties; drives without GPS channels are left out."""
+    segment's IRI per wheel track (its track row: the mean over the tyres in that track,
+    m/km), its ISO 8608 classes, its distance range and the summary's segment columns
+    (:data:`GEOJSON_COLUMNS`) as properties; drives without GPS channels are left out."""
     import json
 
     features = []
     for d in drives:
-        rows = [r for r in d["rows"] if r.get("status") == "ok"]
+        rows = [r for r in d["rows"] if r.get("status") in ("ok", "partial")
+                and r.get("kind", "track") == "track"]
         for seg in d.get("paths") or []:
             mine = [r for r in rows if r["segment"] == seg["segment"]]
             props: dict[str, Any] = {"drive": Path(d["file"]).name, "segment": seg["segment"],
                                      "start_m": seg["start_m"], "end_m": seg["end_m"]}
-            for track in sorted({r["track"] for r in mine}):
-                values = [r["iri_m_per_km"] for r in mine if r["track"] == track]
-                props[f"iri_{track}_m_per_km"] = float(sum(values) / len(values))
-                props[f"iso8608_{track}"] = ",".join(sorted({r["iso8608_class"] for r in mine
-                                                             if r["track"] == track}))
+            if mine:
+                props.update({c: _value(c, mine[0].get(c)) for c in GEOJSON_COLUMNS})
+            for r in sorted(mine, key=lambda r: r["track"]):
+                props[f"iri_{r['track']}_m_per_km"] = float(r["iri_m_per_km"])
+                props[f"iso8608_{r['track']}"] = r["iso8608_class"]
             features.append({"type": "Feature", "properties": props,
                              "geometry": {"type": "LineString",
                                           "coordinates": seg["coordinates"]}})

@@ -50,16 +50,12 @@ class Profile:
         Name of the elevation column (from the header, or ``"column N"``).
     source : str
         The file it came from.
-    start : float or None
-        The distance of the file's first row [m] when rows before the first kept one were
-        skipped (a recording's rows not valid, :func:`profile_rows`): segments start there.
     """
 
     distance: np.ndarray
     elevation: np.ndarray
     name: str
     source: str
-    start: float | None = None
 
 
 def as_profile(distance, elevation, what: str = "profile") -> tuple[np.ndarray, np.ndarray]:
@@ -330,7 +326,7 @@ def _recorded(path: Path, x: np.ndarray, z: np.ndarray, name: str, meta: dict[st
         f"advance (standstill); the IRI bridges them linearly"), stacklevel=3)
     kept = [lines[i] for i in np.flatnonzero(keep)]
     _checked(path, x[keep], z[keep], kept)
-    return Profile(x[keep], z[keep], name, str(path), start=float(x[0]))
+    return Profile(x[keep], z[keep], name, str(path))
 
 
 def read_tracks(path: str | PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
