@@ -230,3 +230,63 @@ def test_iri_skips_a_standstill(tmp_path, capsys, caplog):
     assert got["iri_m_per_km"] == right.overall_m_per_km
     assert any(f"{int((~moving).sum())} where the distance does not advance" in w
                for w in _warnings(caplog))
+
+
+QC_LOGGER = """
+name = "qc-logger"
+[time]
+column = "Time [ms]"
+unit = "ms"
+[speed]
+column = "VehSpd"
+unit = "km/h"
+[[channel]]
+kind = "displacement"
+of = "z_u"
+column = "Wheel height"
+unit = "mm"
+[[channel]]
+kind = "displacement"
+of = "z_s"
+column = "Body height"
+unit = "mm"
+"""
+
+
+def test_batch_equals_estimate_on_a_logger_file(tmp_path, caplog):
+    """A logger's own layout (time in ms, speed in km/h, heights in mm) read through the
+    sensor file: ``batch --sensors`` loads it whole through load_recording and writes
+    ``estimate --sensors``'s file byte for byte; a standstill the recording cut out as gaps
+    gets the warning line in both."""
+    toml = tmp_path / "logger.toml"
+    toml.write_text(QC_LOGGER, encoding="utf-8")
+    drive = tmp_path / "log.csv"
+    assert main(["-q", "simulate", "--vehicle", "quarter_car", "--speed", "36", "--length",
+                 "200", "--rate", "500", "--seed", "4", "--sensors", str(toml), "--out",
+                 str(drive)]) == 0
+
+    def stop(names, rows):  # the speed column reads 0 km/h from 6 s to 9 s
+        j, t = names.index("VehSpd"), names.index("Time [ms]")
+        for r in rows:
+            if 6000.0 <= float(r[t]) < 9000.0:
+                r[j] = "0"
+
+    stopped = _edit(drive, tmp_path / "stopped.csv", stop)
+    caplog.set_level(logging.INFO, logger="modelgen")
+    for source in (drive, stopped):
+        caplog.clear()
+        expected = tmp_path / f"{source.stem}.est.csv"
+        assert main(["estimate", str(source), "--sensors", str(toml), "--out",
+                     str(expected)]) == 0
+        warned = _warnings(caplog)
+        out = tmp_path / f"batch-{source.stem}"
+        report = run_batch([source], BatchConfig(sensors=str(toml)), out)
+        assert report.failed == [] and report.streamed == 0
+        ours = next((out / "estimates").glob(f"{source.stem}-*.csv"))
+        assert ours.read_bytes() == expected.read_bytes()
+        assert "\n# recording: {" in expected.read_text()
+        if source is stopped:
+            assert len(warned) == 1 and "1 standstill stretch(es) cut out as gaps" in warned[0]
+            assert report.warnings and "standstill" in report.warnings[0][1]
+        else:
+            assert warned == [] and report.warnings == []

@@ -273,7 +273,8 @@ def drive_warning(where: str, metadata: Any, distance: Any, dt: float) -> str | 
     where : str
         The drive (its file), first in the line.
     metadata : dict
-        The estimate's metadata: its ``gaps`` record (:meth:`GapPlan.record`), if any.
+        The estimate's metadata: its ``gaps`` record (:meth:`GapPlan.record`) and the
+        ``recording``'s ``standstill`` record (a logger's file), if any.
     distance : array_like, shape (N,)
         The estimate's distance (m): samples where it does not advance are a standstill.
     dt : float
@@ -295,6 +296,14 @@ def drive_warning(where: str, metadata: Any, distance: Any, dt: float) -> str | 
                      (f" at {shown} s from the start" if restarts else ""))
         if gaps.get("invalid_samples") is not None:
             parts.append(f"{gaps['invalid_samples']} samples marked not valid")
+    recording = (metadata or {}).get("recording") if isinstance(metadata, dict) else None
+    stood = recording.get("standstill") if isinstance(recording, dict) else None
+    if isinstance(stood, dict) and stood.get("intervals"):
+        spans = stood["intervals"]
+        parts.append(f"{len(spans)} standstill stretch(es) cut out as gaps, "
+                     f"{stood.get('samples', 0)} samples ("
+                     + ", ".join(f"{s['start_s']:g}-{s['end_s']:g} s" for s in spans[:5])
+                     + (", ..." if len(spans) > 5 else "") + ")")
     d = np.asarray(distance, dtype=float)
     still = int(np.count_nonzero(np.diff(d) <= 0)) if d.size > 1 else 0
     if still:

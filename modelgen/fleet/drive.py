@@ -100,13 +100,25 @@ def _first_piece(path: Path, config: BatchConfig) -> tuple[Any, tuple[str, ...]]
     where = str(path)
     try:
         piece = next(iter_measurement(path, config.vehicle, config.speed_kmh, 1000))
-    except DataError as exc:
-        if "load it whole" in str(exc):
-            return None
-        raise
+    except DataError:
+        # not a modelgen-format CSV read in pieces (MDF4, a logger's own layout, stamps to
+        # resample, a distance without speed) or a bad file: load_recording says which
+        return None
+    if config.sensors and _maps_a_logger(piece, where, config):
+        return None  # units, scales, a time base or speed of the sensor file: read whole
     piece, model, params = _setup(piece, where, config)
     plan = reconstruction(piece, model, params)
     return (piece, plan.channels) if plan.direct else None
+
+
+def _maps_a_logger(piece: Any, where: str, config: BatchConfig) -> bool:
+    """Whether the sensor file maps a logger's file (``load_recording`` reads it whole)."""
+    from modelgen.estimation.inputs import recorded_vehicle
+    from modelgen.world.sensors import sensor_suite
+
+    model = recorded_vehicle(piece.metadata, where, config.vehicle)
+    suite = sensor_suite(model, config.sensors)
+    return suite.logger is not None and bool(suite.logger.explicit)
 
 
 def _has_gaps(piece: Any, used: tuple[str, ...]) -> bool:
@@ -124,9 +136,14 @@ def _streamed(path: Path, digest: str, config: BatchConfig, out: Path, first: An
     where = str(path)
     rows = _chunk_rows(first, config)
     speeds, gaps = [], False
-    for piece in iter_measurement(path, config.vehicle, config.speed_kmh, rows):
-        speeds.append(piece.speed)
-        gaps = gaps or _has_gaps(piece, used)
+    try:
+        for piece in iter_measurement(path, config.vehicle, config.speed_kmh, rows):
+            speeds.append(piece.speed)
+            gaps = gaps or _has_gaps(piece, used)
+    except DataError as exc:
+        if "not uniformly sampled" not in str(exc):
+            raise
+        gaps = True  # jittered stamps further on: load_recording takes them or resamples
     if gaps:
         # ``estimate`` bridges a gap by interpolating across it and restarts after a long one,
         # both looking at the samples after it (and fills a wheel's road from its track
@@ -160,17 +177,21 @@ def _streamed(path: Path, digest: str, config: BatchConfig, out: Path, first: An
 def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResult:
     from modelgen.estimation.baselines import BASELINES, run_baseline
     from modelgen.estimation.estimate_files import save_estimate
-    from modelgen.world.measurement_files import load_measurement
+    from modelgen.estimation.inputs import recorded_parameters, recorded_vehicle
+    from modelgen.world.recording import load_recording
 
     where = str(path)
-    meas = load_measurement(path, config.vehicle, speed_kmh=config.speed_kmh)
+    meas = load_recording(path, vehicle=config.vehicle, sensors=config.sensors,
+                          speed_kmh=config.speed_kmh)
     if len(meas) > MAX_WHOLE_SAMPLES:
         raise DataError(f"{where}: {len(meas)} samples; a drive that cannot be streamed (MDF4, "
                         f"a baseline, zero-phase preprocessing) is loaded whole, which needs "
                         f"about {len(meas) * 600 / 1e9:.1f} GB; the limit is "
                         f"{MAX_WHOLE_SAMPLES} samples: split the file or use a CSV with direct "
                         "channels")
-    meas, model, params = _setup(meas, where, config)
+    model = recorded_vehicle(meas.metadata, where, config.vehicle)  # as ``estimate`` does
+    meas.vehicle = model.name
+    params = recorded_parameters(meas.metadata, model, where, config.params)
     identified = None
     if config.self_identify:
         from modelgen.identification.self_identify import self_identified
@@ -190,6 +211,8 @@ def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResu
         raise DataError(f"{where}: {exc}") from None
     if identified is not None:
         est.metadata["self_identified"] = identified
+    if "recording" in meas.metadata:  # how a logger's file was read, as ``estimate`` records
+        est.metadata["recording"] = meas.metadata["recording"]
     save_estimate(out, est, model.coordinate_units, force=True, coordinates=model.coordinates)
     keep = _Accumulator(model, params, len(meas), config.segment_m)
     kept = np.flatnonzero(profile_rows(est.distance, getattr(est, "valid", None)))
