@@ -20,11 +20,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Estimate every drive (measurement .csv/.mf4 files, glob patterns or "
         "folders) with the options of `modelgen estimate`, in parallel, and write per drive "
         "its estimate (DIR/estimates, as `estimate` writes it) and for the batch a summary, "
-        "one row per drive x tyre x segment: IRI (m/km), ISO 8608 class and G_d(n0) (m^3), "
-        "PO/MO/GO waveband energies (m^2), peak |LTR| of the tyre's axle, the residual's RMS "
-        "(m), status and message (DIR/summary.parquet and .csv). A rerun skips the drives "
+        "one row per drive x tyre x segment and per drive x wheel track x segment: IRI "
+        "(m/km), ISO 8608 class and G_d(n0) (m^3), PO/MO/GO waveband energies (m^2), peak "
+        "|LTR| of the tyre's axle, the residual's RMS (m), samples, the share the estimate "
+        "marks valid, mean speed (m/s), vehicle, drive start, status (ok, partial below 0.9 "
+        "valid, failed) and message (DIR/summary.parquet and .csv). A rerun skips the drives "
         "already done (by content and options); a failed drive is a row, not the end of the "
-        "batch. CSV drives on direct channels are streamed in bounded memory. Exit 0 when "
+        "batch. CSV drives on direct channels without gaps are streamed in bounded memory; "
+        "a drive with gaps, restarts or standstill gets one warning line. Exit 0 when "
         "every drive succeeded, 1 when some failed.")
     p.add_argument("inputs", nargs="+", metavar="INPUT",
                    help="measurement files, glob patterns (quote them) or folders")

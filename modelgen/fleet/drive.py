@@ -5,10 +5,14 @@ A CSV drive run by an observer on channels that give y directly is streamed: a f
 reads the speed (the gains are designed at the drive's mean speed, as ``estimate`` does), a
 second runs the observer piece by piece (:meth:`Observer.stream`) and writes the estimate file
 piece by piece (:func:`stream_estimate_csv`); in memory stay one piece and the per-sample
-arrays the summary needs (distance, road, wheel states, residual: 11 floats per sample for the
-full car). The estimate file is byte for byte ``modelgen estimate``'s. Other drives (MDF4,
-baselines, channels that need zero-phase preprocessing) are loaded whole, up to
-:data:`MAX_WHOLE_SAMPLES`.
+arrays the summary needs (distance, time, road per tyre in float64, validity: 49 bytes per
+sample for the full car; a 10-minute full-car drive at 1 kHz peaks at 333 MB RSS). The estimate
+file is byte for byte ``modelgen estimate``'s. Other drives are read through
+:func:`~modelgen.world.recording.load_recording` as ``estimate`` reads them and loaded whole,
+up to :data:`MAX_WHOLE_SAMPLES`: MDF4, logger files a sensor file maps, stamps to resample,
+baselines, channels that need zero-phase preprocessing, and drives with a gap in a channel the
+observer reads (``estimate`` interpolates across a gap and fills a wheel's road there from its
+track partner, which a piece cannot; the same 10-minute drive with one gap peaks at 1.6 GB).
 """
 
 from __future__ import annotations
