@@ -10,6 +10,10 @@ from modelgen import __version__
 
 #: m: the default segment length of the summary.
 DEFAULT_SEGMENT_M = 100.0
+#: The layout of a drive's summary rows; in the digest, so that a batch run before a change
+#: (2: valid_share, kind and the track rows, vehicle, drive start, mean speed; drives with
+#: gaps run whole) redoes its drives instead of mixing old rows with new.
+SUMMARY_SCHEMA = 2
 
 
 @dataclass(frozen=True)
@@ -48,9 +52,11 @@ class BatchConfig:
     self_identify: bool = False
 
     def digest(self) -> str:
-        """sha256 of the options and the modelgen version (16 hex digits)."""
+        """sha256 of the options, the modelgen version and :data:`SUMMARY_SCHEMA` (16 hex
+        digits)."""
         options = {k: v for k, v in asdict(self).items()
                    if k != "chunk_s"  # same bits
                    and not (k == "self_identify" and not v)}
-        text = json.dumps({**options, "modelgen": __version__}, sort_keys=True)
+        text = json.dumps({**options, "modelgen": __version__, "summary": SUMMARY_SCHEMA},
+                          sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
