@@ -290,3 +290,31 @@ def test_batch_equals_estimate_on_a_logger_file(tmp_path, caplog):
             assert report.warnings and "standstill" in report.warnings[0][1]
         else:
             assert warned == [] and report.warnings == []
+
+
+def test_a_baselines_gaps_reach_the_summary_and_iri(clean, tmp_path):
+    """akf-rts only interpolates across a gap: its header lists the rows that were missing,
+    batch equals estimate byte for byte, the summary's valid_share is the share of rows not
+    made NaN, and its IRI is that of the other rows."""
+    drive = _edit(clean / "qc.csv", tmp_path / "drive.csv", _nan(("z_s_m",), 5000, 1000))
+    out = tmp_path / "batch"
+    report = run_batch([drive], BatchConfig(estimator="akf-rts"), out)
+    assert report.failed == [] and "1 gap(s) in the channels, 1.000 s" in report.warnings[0][1]
+    expected = tmp_path / "estimate.csv"
+    assert main(["-q", "estimate", str(drive), "--estimator", "akf-rts", "--out",
+                 str(expected)]) == 0
+    assert next((out / "estimates").glob("drive-*.csv")).read_bytes() == expected.read_bytes()
+    text = expected.read_text()
+    assert '"invalid_runs":[[5000,6000]]' in text
+    body = [line for line in text.splitlines() if not line.startswith("#")]
+    assert body[0].startswith("time_s,distance_m,road_wheel_m")
+    data = np.array([[float(v) for v in line.split(",")[1:3]] for line in body[1:]])
+    d, u = data[:, 0], data[:, 1]
+    mask = np.ones(d.size, dtype=bool)
+    mask[5000:6000] = False
+    rows = [r for r in pq.read_table(out / "summary.parquet").to_pylist()
+            if r["kind"] == "tyre"]
+    with pytest.warns(ProfileWarning, match="exceed 0.25 m"):
+        iri = iri_segments(d[mask], u[mask], 100.0)
+    assert [r["iri_m_per_km"] for r in rows] == iri.iri_m_per_km.tolist()
+    assert [r["valid_share"] for r in rows] == [1.0, 0.8, 1.0]

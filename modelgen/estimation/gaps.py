@@ -99,6 +99,15 @@ class GapPlan:
                 "invalid_runs": [[int(a), int(b)] for a, b in _runs(~self.valid)]}
 
 
+def missing_runs(row: NDArray[np.bool_], dt: float) -> dict[str, object]:
+    """The ``gaps``, ``gap_s`` and ``invalid_runs`` of a record (:meth:`GapPlan.record`) for
+    an estimator that only interpolates across its gaps (the baselines): the rows where a
+    channel was missing (N,) are the rows not valid."""
+    runs = _runs(np.asarray(row, dtype=bool))
+    return {"gaps": len(runs), "gap_s": round(float(np.count_nonzero(row)) * dt, 9),
+            "invalid_runs": [[int(a), int(b)] for a, b in runs]}
+
+
 def valid_from_record(record: Any, samples: int) -> NDArray[np.bool_] | None:
     """The per-sample validity (N,) of an estimate from its ``gaps`` metadata (its
     ``invalid_runs``), None when the record has none (no gaps, or a file written before the

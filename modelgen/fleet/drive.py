@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from modelgen.errors import DataError, ModelgenError
-from modelgen.estimation.gaps import drive_warning
+from modelgen.estimation.gaps import drive_warning, valid_from_record
 from modelgen.fleet.config import BatchConfig
 from modelgen.fleet.segments import drive_rows, failed_row, segment_paths
 from modelgen.io.profile_text import profile_rows
@@ -219,7 +219,10 @@ def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResu
         est.metadata["recording"] = meas.metadata["recording"]
     save_estimate(out, est, model.coordinate_units, force=True, coordinates=model.coordinates)
     keep = _Accumulator(model, params, len(meas), config.segment_m)
-    kept = np.flatnonzero(profile_rows(est.distance, getattr(est, "valid", None)))
+    valid = getattr(est, "valid", None)
+    if valid is None:
+        valid = valid_from_record((est.metadata or {}).get("gaps"), len(est.time))
+    kept = np.flatnonzero(profile_rows(est.distance, valid))
     if kept.size:  # the segments start at the first valid sample, as the IRI's
         keep.segments.d0 = float(est.distance[kept[0]])
     keep.add_position(meas)
@@ -289,8 +292,11 @@ class _Accumulator:
         k = slice(self.filled, self.filled + n)
         self.distance[k] = est.distance
         self.time[k] = est.time
-        if getattr(est, "valid", None) is not None:
-            self.valid[k] = est.valid
+        valid = getattr(est, "valid", None)
+        if valid is None:  # a baseline's estimate says so in its record only
+            valid = valid_from_record((getattr(est, "metadata", None) or {}).get("gaps"), n)
+        if valid is not None:
+            self.valid[k] = valid
         self.u[k] = est.u  # a copy: est.u is a view of the piece's whole output array
         self.filled += n
         diag = getattr(est, "diagnostics", None) or {}
