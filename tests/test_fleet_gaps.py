@@ -318,3 +318,22 @@ def test_a_baselines_gaps_reach_the_summary_and_iri(clean, tmp_path):
         iri = iri_segments(d[mask], u[mask], 100.0)
     assert [r["iri_m_per_km"] for r in rows] == iri.iri_m_per_km.tolist()
     assert [r["valid_share"] for r in rows] == [1.0, 0.8, 1.0]
+
+
+def test_the_drive_start_of_an_iso8601_logger_file(tmp_path):
+    """A logger writing ISO 8601 stamps: every summary row carries the first stamp as the
+    drive's start (and 0 s on its time base)."""
+    toml = tmp_path / "iso.toml"
+    toml.write_text(QC_LOGGER.replace('unit = "ms"', 'unit = "iso8601"')
+                    .replace("Time [ms]", "Stamp"), encoding="utf-8")
+    drive = tmp_path / "iso.csv"
+    assert main(["-q", "simulate", "--vehicle", "quarter_car", "--speed", "36", "--length",
+                 "120", "--rate", "500", "--sensors", str(toml), "--out", str(drive)]) == 0
+    first = next(line for line in drive.read_text().splitlines()
+                 if line[:1].isdigit()).split(",")[0]
+    run_batch([drive], BatchConfig(sensors=str(toml)), tmp_path / "batch")
+    rows = pq.read_table(tmp_path / "batch" / "summary.parquet").to_pylist()
+    assert rows and all(r["drive_start_s"] == 0.0 for r in rows)
+    starts = {r["drive_start"] for r in rows}
+    assert len(starts) == 1
+    assert np.datetime64(first.rstrip("Z")) == np.datetime64(starts.pop()[:19])

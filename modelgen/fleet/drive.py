@@ -233,11 +233,13 @@ def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResu
 
 
 def _drive_start(meas: Any) -> str:
-    """The drive's start date-time as its file states it (metadata ``start_time``,
-    ``start_utc`` or ``recorded_at``), else empty."""
+    """The drive's start date-time as its file states it (metadata or, for a logger's file,
+    its ``recording``: ``start_time`` (the first ISO 8601 stamp), ``start_utc`` or
+    ``recorded_at``), else empty."""
     meta = getattr(meas, "metadata", None) or {}
-    return next((str(meta[k]) for k in ("start_time", "start_utc", "recorded_at")
-                 if meta.get(k)), "")
+    recording = meta.get("recording") if isinstance(meta.get("recording"), dict) else {}
+    return next((str(m[k]) for m in (meta, recording)
+                 for k in ("start_time", "start_utc", "recorded_at") if m.get(k)), "")
 
 
 class _Accumulator:
