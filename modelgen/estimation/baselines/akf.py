@@ -308,7 +308,7 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     BaselineEstimate
         ``u`` (N, n_u) m, ``q_hat``, ``qd_hat`` (N, n_q).
     """
-    from modelgen.estimation.gaps import interpolated_measurement, missing_runs
+    from modelgen.estimation.gaps import interpolated_measurement
     from modelgen.estimation.inputs import parameters_of, vehicle_of
     from modelgen.estimation.preprocess import (
         channel_sigmas,
@@ -321,9 +321,8 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     from modelgen.runtime.core import compiled_model
 
     measurement.validate(gaps=True)
-    lost = np.isnan(np.column_stack(list(measurement.channels.values()))).any(axis=1) \
-        if measurement.channels else np.zeros(len(measurement.time), dtype=bool)
-    missing = int(lost.sum())
+    missing = int(np.isnan(np.column_stack(list(measurement.channels.values()))).any(axis=1)
+                  .sum()) if measurement.channels else 0
     if missing:
         # offline, as the observers' default bridge: each gap interpolated between its ends
         measurement = interpolated_measurement(measurement)
@@ -363,9 +362,7 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
                             X[:, :n], X[:, n:2 * n],
                             {"road_class": rc, "road_model": road_model, "sigmas": sig.tolist(),
                              "model_noise": model_noise, "measurement": used,
-                             "gaps": {"missing_samples": missing, "bridge": "interpolate",
-                                      **(missing_runs(lost, measurement.dt) if missing
-                                         else {})},
+                             "gaps": {"missing_samples": missing, "bridge": "interpolate"},
                              "sensors": {"verdict": verdict.verdict, "inputs": verdict.inputs,
                                          "channels": list(verdict.channels)},
                              "params": pset.name, "param_values": dict(pset.values)},
