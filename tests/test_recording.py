@@ -217,7 +217,8 @@ def test_jitter_above_the_tolerance_is_resampled_and_recorded(tmp_path):
     assert "jitter" in rec["resampling"]["Acc"]["method"]
     assert abs(meas.dt / dt - 1) < 0.01
     bound = (w * 1.4 * dt) ** 2 / 8 + 1e-12  # the longest source step is 1.4 dt
-    assert np.max(np.abs(meas.channels["acc_body_wheel_mps2"] - np.sin(w * meas.time))) < bound
+    absolute = meas.time + t[0]  # the time base counts from the first stamp
+    assert np.max(np.abs(meas.channels["acc_body_wheel_mps2"] - np.sin(w * absolute))) < bound
 
 
 def test_the_tolerance_is_the_sensor_files(tmp_path):
@@ -520,3 +521,114 @@ def test_a_standstill_is_cut_out_not_fatal(tmp_path):
     cut = np.isnan(x)
     np.testing.assert_array_equal(np.flatnonzero(cut), np.arange(stop["first"], stop["end"]))
     np.testing.assert_array_equal(x[~cut], acc[~cut])
+
+
+def test_a_modelgen_file_with_rounded_stamps_is_accepted(tmp_path):
+    """The modelgen format with microsecond-rounded time_s (refused by the strict reader):
+    read through the default mapping onto the least-squares grid, channels as written."""
+    from modelgen.io.csv import write_measurement_csv
+    from modelgen.world.measurement_files import load_measurement
+
+    k = np.arange(2000)
+    t = np.round(k / 1652.0, 6)
+    acc = np.cos(2 * np.pi * 4.0 * k / 1652.0)
+    path = write_measurement_csv(tmp_path / "m.csv", t, {
+        "acc_body_wheel_mps2": acc, "speed_mps": np.full(k.size, 10.0)},
+        {"vehicle": "quarter_car"})
+    with pytest.raises(DataError, match="not uniformly sampled"):
+        load_measurement(path)
+    meas = load_recording(path)
+    assert meas.vehicle == "quarter_car" and abs(meas.dt * 1652.0 - 1.0) < 1e-9
+    np.testing.assert_array_equal(meas.channels["acc_body_wheel_mps2"], acc)
+    np.testing.assert_allclose(meas.distance, 10.0 * (meas.time - meas.time[0]), rtol=1e-12)
+    assert meas.metadata["recording"]["time"]["uniform"]
+
+
+def test_simulate_refuses_position_columns_without_a_gps_track(tmp_path, capsys, caplog):
+    toml = _write(tmp_path / "g.toml", '[position]\nlat = "Lat"\nlon = "Lon"\n' + QC_CHANNEL)
+    with caplog.at_level(logging.INFO, logger="modelgen"):
+        code = main(["simulate", "--vehicle", "quarter_car", "--length", "50", "--sensors",
+                     str(toml), "--out", str(tmp_path / "g.csv")])
+    err = capsys.readouterr().err.strip()
+    assert code == 1 and "--gps" in err and "\n" not in err
+    assert not caplog.records and not (tmp_path / "g.csv").exists()  # no progress line first
+
+
+def test_the_true_road_of_a_logger_layout_lines_up(tractor, tmp_path):
+    """`report --measurement LOGGER.csv` scores against the truth the logger layout carries,
+    on the loaded time base: the simulator's road, as written."""
+    from modelgen.world.recording import recorded_true_road
+
+    meas, model = tractor
+    toml = _sensor_file(tmp_path / "s.toml", "us", "mph")
+    path = save_logger_file(tmp_path / "log.csv", meas, sensor_suite(model, toml).logger)
+    road = recorded_true_road(path, model.inputs, sensors=toml)
+    np.testing.assert_array_equal(road, meas.truth.u)
+    assert recorded_true_road(path, model.inputs) is None  # without its sensor file: unknown
+
+
+def test_akf_rts_on_an_accelerometer_in_g_with_gravity_equals_the_si_file(tmp_path):
+    """The accelerometer-only estimator on a body accelerometer written in g with gravity in
+    it: the same road as from the SI file of the same drive (to the conversion's rounding)."""
+    channel = '[[channel]]\nkind = "acceleration"\nat = "wheel"\n'
+    logger = _write(tmp_path / "acc.toml", '[time]\ncolumn = "Time [us]"\nunit = "us"\n'
+                    '[speed]\ncolumn = "VehSpd"\nunit = "mph"\n' + channel
+                    + 'column = "AccZ"\nunit = "g"\ngravity = "included"\n')
+    plain = _write(tmp_path / "plain.toml", channel)
+    common = ["simulate", "--vehicle", "quarter_car", "--speed", "36", "--length", "120",
+              "--rate", "500", "--seed", "6"]
+    for name, toml in (("log", logger), ("si", plain)):
+        assert main([*common, "--sensors", str(toml), "--out", str(tmp_path / f"{name}.csv")]
+                    ) == 0
+        assert main(["estimate", str(tmp_path / f"{name}.csv"), "--sensors", str(toml),
+                     "--estimator", "akf-rts", "--out", str(tmp_path / f"e_{name}.csv")]) == 0
+    a, b = (_road_column(tmp_path / f"e_{name}.csv") for name in ("log", "si"))
+    assert a.shape == b.shape and np.max(np.abs(b)) > 1e-2
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+
+
+def _road_column(path: Path) -> np.ndarray:
+    lines = [line for line in path.read_text().splitlines() if not line.startswith("#")]
+    j = lines[0].split(",").index("road_wheel_m")
+    return np.array([float(line.split(",")[j]) for line in lines[1:]])
+
+
+def test_windows_exports_a_bom_latin1_and_a_units_row(tmp_path):
+    """A byte-order mark, a Latin-1 header (m/s\xb2) and a row of units under the header:
+    read, the units row skipped and recorded; the values are the written ones."""
+    t = np.arange(100) * 1e-3
+    acc = np.sin(3 * t)
+    toml = _write(tmp_path / "w.toml", '[time]\ncolumn = "Zeit"\n[[channel]]\n'
+                  'kind = "acceleration"\nat = "wheel"\ncolumn = "Beschl. [m/s²]"\n')
+    rows = ["Zeit;Beschl. [m/s²];Kommentar", "s;m/s²;-"]
+    rows += [f"{float(x)!r};{float(a)!r};ok" for x, a in zip(t, acc, strict=True)]
+    (tmp_path / "w.csv").write_bytes("\n".join(rows).encode("latin-1") + b"\n")
+    meas = load_recording(tmp_path / "w.csv", vehicle="quarter_car", sensors=toml,
+                          speed_kmh=36.0)
+    np.testing.assert_array_equal(meas.channels["acc_body_wheel_mps2"], acc)
+    rec = meas.metadata["recording"]
+    assert rec["encoding"] == "latin-1" and rec["units_row"] == "s,m/s²,-"
+    (tmp_path / "w.csv").write_bytes(b"\xef\xbb\xbf# vehicle: quarter_car\n"
+                                     + "\n".join(rows).encode("utf-8"))
+    meas = load_recording(tmp_path / "w.csv", sensors=toml, speed_kmh=36.0)
+    assert meas.vehicle == "quarter_car"  # named by the metadata line after the mark
+    np.testing.assert_array_equal(meas.channels["acc_body_wheel_mps2"], acc)
+
+
+def test_decimal_commas_are_named(tmp_path):
+    _write(tmp_path / "d.csv", "t;Acc\n0,000;0,5\n0,001;0,25\n")
+    toml = _write(tmp_path / "d.toml", '[time]\ncolumn = "t"\n' + QC_CHANNEL)
+    with pytest.raises(DataError) as exc:
+        load_recording(tmp_path / "d.csv", vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    assert "decimal commas" in _one_line_error(exc) and "line 2" in str(exc.value)
+
+
+def test_epoch_milliseconds_become_seconds_from_the_first_stamp(tmp_path):
+    """A logger's clock in epoch ms (1.7e12): read relative to its first stamp, which the
+    record keeps; in absolute seconds float64 could not hold a uniform 1 ms step."""
+    epoch = 1_714_557_600_000
+    stamps = [str(epoch + k) for k in range(500)]
+    data, toml = _qc_file(tmp_path, stamps, np.sin(np.arange(500) * 1e-3), time_unit="ms")
+    meas = load_recording(data, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    np.testing.assert_allclose(meas.time, np.arange(500) * 1e-3, rtol=0, atol=1e-12)
+    assert meas.metadata["recording"]["start_time"] == f"{epoch} ms"

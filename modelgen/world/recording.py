@@ -36,6 +36,8 @@ from modelgen.world.time_base import unify
 log = logging.getLogger("modelgen")
 #: Columns of a modelgen-format file that are not sensor channels.
 TRAVEL = ("speed_mps", "distance_m")
+#: What the file reader noted that the recording record keeps.
+READER_NOTES = ("truncated_line", "start_time", "encoding", "units_row")
 #: A reading whose median is within this share of 1 g still carries gravity.
 GRAVITY_BAND = 0.2
 
@@ -90,6 +92,7 @@ def load_recording(path: str | os.PathLike[str], *, vehicle: str | os.PathLike[s
     suite = sensor_suite(model, sensors)
     if suite.logger is None or not suite.logger.explicit:
         meas = _modelgen_file(path, vehicle or model.name, speed_kmh)
+        meas.vehicle = model.name
         return describe_channels(meas, model, suite, str(path))
     meas = read_logger_file(path, suite.logger, speed_kmh)
     meas.vehicle = model.name
@@ -125,15 +128,12 @@ def _peek_metadata(path: Path) -> dict[str, str]:
         from modelgen.world.logger_mdf import mdf_metadata
 
         return mdf_metadata(path)
-    out: dict[str, str] = {}
-    with path.open(encoding="utf-8", errors="replace") as fh:
-        for line in fh:
-            if line.strip() and not line.startswith("#"):
-                break
-            key, colon, value = line[1:].partition(":")
-            if colon and key.strip():
-                out[key.strip()] = value.strip()
-    return out
+    from modelgen.io.logger_csv import csv_head
+
+    try:
+        return csv_head(path)[0]
+    except DataError:
+        return {}  # an empty file: the reader says so
 
 
 def _modelgen_file(path: Path, vehicle: Any, speed_kmh: float | None) -> Measurement:
@@ -169,26 +169,34 @@ def _peek_columns(path: Path) -> list[str]:
         from modelgen.world.logger_mdf import mdf_channel_names
 
         return mdf_channel_names(path)
-    with path.open(encoding="utf-8", errors="replace") as fh:
-        for line in fh:
-            if line.strip() and not line.startswith("#"):
-                return [c.strip() for c in line.split(",")]
-    return []
+    from modelgen.io.logger_csv import csv_head
+
+    try:
+        return csv_head(path)[1]
+    except DataError:
+        return []  # an empty file: the reader says so
 
 
 def _time_seconds(raw: np.ndarray, lmap: LoggerMap, first_line: int, where: str
                   ) -> tuple[np.ndarray, str | None]:
-    """The time column in s (and the first stamp as text for ISO 8601), checked."""
+    """The time column in s from its first stamp (and that stamp as text unless 0), checked.
+
+    Relative, because a logger's clock (epoch milliseconds, hours of uptime) leaves too few
+    float64 digits for a uniform step once in seconds (1.7e9 s carries 2.4e-7 s of rounding).
+    """
     if lmap.time_unit == "iso8601":
         from modelgen.io.logger_csv import parse_iso8601
 
         return parse_iso8601(raw, first_line, where)
-    t = np.asarray(raw, dtype=np.float64) * TIME_UNITS[lmap.time_unit]
-    bad = np.flatnonzero(~np.isfinite(t))
+    stamps = np.asarray(raw, dtype=np.float64)
+    bad = np.flatnonzero(~np.isfinite(stamps))
     if bad.size:
         raise DataError(f"{where}line {first_line + int(bad[0])}: the time column "
                         f"{lmap.time_column!r} is empty or not finite")
-    return t, None
+    first = float(stamps[0])
+    t = (stamps - first) * TIME_UNITS[lmap.time_unit] if first else \
+        stamps * TIME_UNITS[lmap.time_unit]
+    return t, (f"{first:.17g} {lmap.time_unit}" if first else None)
 
 
 def _check_increasing(t: np.ndarray, lmap: LoggerMap, first_line: int, where: str) -> None:
@@ -229,6 +237,10 @@ def _series(path: Path, lmap: LoggerMap, where: str
     from modelgen.world.logger_mdf import read_logger_mdf
 
     series, meta, names = read_logger_mdf(path, lmap, optional, TIME_UNITS[lmap.time_unit])
+    first = min(float(t[0]) for t, _ in series.values()) if series else 0.0
+    if first:  # one offset for every group: they stay aligned (as a CSV's, from the first)
+        series = {n: (t - first, x) for n, (t, x) in series.items()}
+        meta["start_time"] = f"{first:.17g} s"
     for name, (t, _) in series.items():
         back = np.flatnonzero(np.diff(t) <= 0)
         if back.size:
@@ -254,7 +266,7 @@ def read_logger_file(path: str | os.PathLike[str], lmap: LoggerMap,
                sparse=[c for c in (lmap.lat_column, lmap.lon_column) if c])
     record: dict[str, Any] = {
         "file": str(path), "time": {"column": lmap.time_column, "unit": lmap.time_unit},
-        **{k: v for k, v in file_meta.items() if k in ("truncated_line", "start_time")}}
+        **{k: v for k, v in file_meta.items() if k in READER_NOTES}}
     record["time"].update({k: tb.record[k] for k in ("jitter_max_s", "jitter_rms_s",
                                                      "tolerance_s", "uniform")})
     record["rate_hz"] = tb.record["rate_hz"]
@@ -387,3 +399,33 @@ def _standstill(meas: Measurement, record: dict[str, Any], where: str) -> Measur
         record["standstill"] = stood
     meas.metadata["recording"] = record
     return meas
+
+
+def recorded_true_road(path: str | os.PathLike[str], inputs: tuple[str, ...], *,
+                       vehicle: str | os.PathLike[str] | None = None, sensors: Any = None
+                       ) -> np.ndarray | None:
+    """The ``true_road_<input>_m`` columns (N, n_u) of a simulated file on its recording's
+    time base (as :func:`load_recording` reads it), or None when the file has none.
+
+    A logger's layout (``modelgen simulate --sensors LOGGER.toml``) is read through its sensor
+    file, so the truth lines up sample for sample with the loaded channels.
+    """
+    from dataclasses import replace
+
+    from modelgen.world.measurement_files import true_road
+
+    path = check_recording_path(path)
+    try:
+        return true_road(path, inputs)
+    except DataError:
+        if sensors is None:
+            return None
+    from modelgen.world.sensors import sensor_suite
+
+    lmap = sensor_suite(_model(path, vehicle), sensors).logger
+    names = [f"true_road_{name}_m" for name in inputs]
+    if lmap is None or not set(names) <= set(_peek_columns(path)):
+        return None
+    truth = replace(lmap, channels=tuple(ChannelMap(n, (n,), "") for n in names))
+    meas = read_logger_file(path, truth)
+    return np.column_stack([meas.channels[n] for n in names])
