@@ -142,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
                  ", as the measurement file names" if named else
                  ", the vehicle's default (the measurement names none; pass --params)")
     log.info("wrote %s: %s on %d samples", args.out, label, len(meas))
-    note = drive_warning(where, est.metadata, est.distance, meas.dt)
+    note = drive_warning(where, est.metadata, est.distance, meas.dt, getattr(est, "valid", None))
     if note:
         log.warning("modelgen estimate: warning: %s", note)
     return 0

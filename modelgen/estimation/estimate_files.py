@@ -22,7 +22,7 @@ import numpy as np
 from modelgen.errors import DataError, SpecError
 from modelgen.estimation.baselines import BASELINES, BaselineEstimate
 from modelgen.estimation.estimate import Estimate
-from modelgen.estimation.gaps import valid_from_record
+from modelgen.estimation.gaps import valid_from_record, with_invalid_runs
 from modelgen.estimation.inputs import recorded_vehicle
 from modelgen.io.csv import read_measurement_csv, write_measurement_csv
 from modelgen.io.erd import profile_from_arrays, write_erd
@@ -73,7 +73,8 @@ def save_estimate(path: str | os.PathLike[str], est: Estimate | BaselineEstimate
     path = Path(path)
     suffix = path.suffix.lower()
     if isinstance(est, BaselineEstimate):
-        meta = {"vehicle": est.vehicle, "estimator": est.method, **est.metadata,
+        meta = {"vehicle": est.vehicle, "estimator": est.method,
+                **with_invalid_runs(est.metadata, getattr(est, "valid", None)),
                 **(metadata or {})}
         label = est.method
     else:

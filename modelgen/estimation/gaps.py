@@ -108,6 +108,20 @@ def missing_runs(row: NDArray[np.bool_], dt: float) -> dict[str, object]:
             "invalid_runs": [[int(a), int(b)] for a, b in runs]}
 
 
+def with_invalid_runs(metadata: dict[str, Any], valid: Any) -> dict[str, Any]:
+    """``metadata`` whose ``gaps`` record lists the runs of samples not valid
+    (``invalid_runs``, as :meth:`GapPlan.record` writes them) and their number (``gaps``),
+    from an estimate's ``valid`` (N,) when the record does not (a baseline's: its samples not
+    valid are those a channel was missing at)."""
+    gaps = metadata.get("gaps")
+    if valid is None or not isinstance(gaps, dict) or "invalid_runs" in gaps:
+        return metadata
+    bad = ~np.asarray(valid, dtype=bool)
+    runs = _runs(bad)
+    return {**metadata, "gaps": {"gaps": len(runs), **gaps, "invalid_samples": int(bad.sum()),
+                                 "invalid_runs": [[int(a), int(b)] for a, b in runs]}}
+
+
 def valid_from_record(record: Any, samples: int) -> NDArray[np.bool_] | None:
     """The per-sample validity (N,) of an estimate from its ``gaps`` metadata (its
     ``invalid_runs``), None when the record has none (no gaps, or a file written before the
@@ -274,7 +288,8 @@ def run_bridged(run: Callable[[Array, Array | None], tuple[Array, Array]],
     return np.vstack(states), np.vstack(outs)
 
 
-def drive_warning(where: str, metadata: Any, distance: Any, dt: float) -> str | None:
+def drive_warning(where: str, metadata: Any, distance: Any, dt: float,
+                  valid: Any = None) -> str | None:
     """The one line a user reads about a drive's gaps, restarts and standstill, or None.
 
     Parameters
@@ -288,8 +303,12 @@ def drive_warning(where: str, metadata: Any, distance: Any, dt: float) -> str | 
         The estimate's distance (m): samples where it does not advance are a standstill.
     dt : float
         The sample time (s).
+    valid : array_like of bool, shape (N,), optional
+        The estimate's validity, for a record that does not list it (:func:`with_invalid_runs`).
     """
     parts = []
+    if isinstance(metadata, dict):
+        metadata = with_invalid_runs(metadata, valid)
     gaps = (metadata or {}).get("gaps") if isinstance(metadata, dict) else None
     if isinstance(gaps, dict) and gaps.get("missing_samples"):
         count = gaps.get("gaps")
@@ -299,10 +318,14 @@ def drive_warning(where: str, metadata: Any, distance: Any, dt: float) -> str | 
                      f"{total:.3f} s in all" +
                      (f" (longest {longest:.3f} s)" if longest is not None else "") +
                      f", bridged by {gaps.get('bridge', 'interpolation')}")
-        restarts = gaps.get("restarts_s") or []
-        shown = ", ".join(f"{t:g}" for t in restarts[:5]) + (", ..." if len(restarts) > 5 else "")
-        parts.append(f"{len(restarts)} restart(s) of the estimator" +
-                     (f" at {shown} s from the start" if restarts else ""))
+        restarts = gaps.get("restarts_s")
+        if restarts is not None:  # an observer's record (a baseline does not restart)
+            shown = ", ".join(f"{t:g}" for t in restarts[:5]) + \
+                (", ..." if len(restarts) > 5 else "")
+            parts.append(f"{len(restarts)} restart(s) of the estimator" +
+                         (f" at {shown} s from the start" if restarts else ""))
+        if gaps.get("held_samples"):
+            parts.append(f"{gaps['held_samples']} samples held across long gaps")
         if gaps.get("invalid_samples") is not None:
             parts.append(f"{gaps['invalid_samples']} samples marked not valid")
     recording = (metadata or {}).get("recording") if isinstance(metadata, dict) else None

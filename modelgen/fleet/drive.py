@@ -228,7 +228,8 @@ def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResu
     keep.add_position(meas)
     keep.add(est)
     keep.start = _drive_start(meas)
-    note = drive_warning(path.name, est.metadata, est.distance, meas.dt)
+    note = drive_warning(path.name, est.metadata, est.distance, meas.dt,
+                         getattr(est, "valid", None))
     return _result(path, digest, config, model, params, keep, False, out, note or "")
 
 
