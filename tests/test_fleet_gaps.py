@@ -337,3 +337,29 @@ def test_the_drive_start_of_an_iso8601_logger_file(tmp_path):
     starts = {r["drive_start"] for r in rows}
     assert len(starts) == 1
     assert np.datetime64(first.rstrip("Z")) == np.datetime64(starts.pop()[:19])
+
+
+@pytest.mark.parametrize("stamps", ["rounded to 1 us", "jittered 20 us"])
+def test_batch_equals_estimate_on_stamps_a_logger_writes(tmp_path, stamps):
+    """A 1652 Hz drive whose time stamps are rounded to the microsecond (accepted as uniform)
+    or jittered beyond the tolerance (resampled): batch reads it as estimate does, so the
+    files are the same bytes."""
+    drive = tmp_path / "r.csv"
+    assert main(["-q", "simulate", "--scenario", "quarter-car", "--length", "150", "--rate",
+                 "1652", "--out", str(drive)]) == 0
+    rng = np.random.default_rng(5)
+
+    def restamp(names, rows):
+        for r in rows:
+            t = float(r[0])
+            r[0] = f"{t:.6f}" if stamps.startswith("rounded") else \
+                repr(t + float(rng.uniform(-2e-5, 2e-5)))
+
+    edited = _edit(drive, tmp_path / "stamped.csv", restamp)
+    out = tmp_path / "batch"
+    report = run_batch([edited], BatchConfig(), out)
+    assert report.failed == []
+    expected = tmp_path / "estimate.csv"
+    assert main(["-q", "estimate", str(edited), "--out", str(expected)]) == 0
+    assert next((out / "estimates").glob("stamped-*.csv")).read_bytes() == \
+        expected.read_bytes()
