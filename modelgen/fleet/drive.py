@@ -6,7 +6,7 @@ reads the speed (the gains are designed at the drive's mean speed, as ``estimate
 second runs the observer piece by piece (:meth:`Observer.stream`) and writes the estimate file
 piece by piece (:func:`stream_estimate_csv`); in memory stay one piece and the per-sample
 arrays the summary needs (distance, time, road per tyre in float64, validity: 49 bytes per
-sample for the full car; a 10-minute full-car drive at 1 kHz peaks at 333 MB RSS). The estimate
+sample for the full car; a 10-minute full-car drive at 1 kHz peaks at 347 MB RSS). The estimate
 file is byte for byte ``modelgen estimate``'s. Other drives are read through
 :func:`~modelgen.world.recording.load_recording` as ``estimate`` reads them and loaded whole,
 up to :data:`MAX_WHOLE_SAMPLES`: MDF4, logger files a sensor file maps, stamps to resample,
