@@ -20,11 +20,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Estimate every drive (measurement .csv/.mf4 files, glob patterns or "
         "folders) with the options of `modelgen estimate`, in parallel, and write per drive "
         "its estimate (DIR/estimates, as `estimate` writes it) and for the batch a summary, "
-        "one row per drive x tyre x segment: IRI (m/km), ISO 8608 class and G_d(n0) (m^3), "
-        "PO/MO/GO waveband energies (m^2), peak |LTR| of the tyre's axle, the residual's RMS "
-        "(m), status and message (DIR/summary.parquet and .csv). A rerun skips the drives "
+        "one row per drive x tyre x segment and per drive x wheel track x segment: IRI "
+        "(m/km), ISO 8608 class and G_d(n0) (m^3), PO/MO/GO waveband energies (m^2), peak "
+        "|LTR| of the tyre's axle, the residual's RMS (m), samples, the share the estimate "
+        "marks valid, mean speed (m/s), vehicle, drive start, status (ok, partial below 0.9 "
+        "valid, failed) and message (DIR/summary.parquet and .csv). A rerun skips the drives "
         "already done (by content and options); a failed drive is a row, not the end of the "
-        "batch. CSV drives on direct channels are streamed in bounded memory. Exit 0 when "
+        "batch. CSV drives on direct channels without gaps are streamed in bounded memory; "
+        "a drive with gaps, restarts or standstill gets one warning line. Exit 0 when "
         "every drive succeeded, 1 when some failed.")
     p.add_argument("inputs", nargs="+", metavar="INPUT",
                    help="measurement files, glob patterns (quote them) or folders")
@@ -93,6 +96,8 @@ def run(args: argparse.Namespace) -> int:
     log.info("batch %s: %d drives run (%d streamed), %d skipped as done, %d failed; %d summary "
              "rows in %s", args.out, report.done, report.streamed, report.skipped,
              len(report.failed), report.rows, args.out / "summary.parquet")
+    for _, message in report.warnings:  # the message names the drive
+        log.warning("modelgen batch: warning: %s", message)
     for name, message in report.failed:
         print(f"modelgen batch: {name}: failed: {message}", file=sys.stderr)
     return 1 if report.failed else 0

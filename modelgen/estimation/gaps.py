@@ -87,10 +87,61 @@ class GapPlan:
         return bool(self.missing.any())
 
     def record(self, dt: float) -> dict[str, object]:
-        """Plain data for an estimate's metadata."""
-        return {"missing_samples": int(self.missing.any(axis=1).sum()),
+        """Plain data for an estimate's metadata: the counts, the restarts, the number of
+        gaps (runs of samples with a coordinate missing) and their total length (s), and the
+        runs of samples not valid as ``[first, end)`` sample indices (``invalid_runs``, what
+        :func:`valid_from_record` reads back from an estimate file)."""
+        row = self.missing.any(axis=1)
+        return {"missing_samples": int(row.sum()),
                 "invalid_samples": int((~self.valid).sum()), "longest_gap_s": self.longest_s,
-                "restarts_s": [round(k * dt, 9) for k in self.restarts]}
+                "restarts_s": [round(k * dt, 9) for k in self.restarts],
+                "gaps": len(_runs(row)), "gap_s": round(float(row.sum()) * dt, 9),
+                "invalid_runs": [[int(a), int(b)] for a, b in _runs(~self.valid)]}
+
+
+def missing_runs(row: NDArray[np.bool_], dt: float) -> dict[str, object]:
+    """The ``gaps``, ``gap_s`` and ``invalid_runs`` of a record (:meth:`GapPlan.record`) for
+    an estimator that only interpolates across its gaps (the baselines): the rows where a
+    channel was missing (N,) are the rows not valid."""
+    runs = _runs(np.asarray(row, dtype=bool))
+    return {"gaps": len(runs), "gap_s": round(float(np.count_nonzero(row)) * dt, 9),
+            "invalid_runs": [[int(a), int(b)] for a, b in runs]}
+
+
+def with_invalid_runs(metadata: dict[str, Any], valid: Any) -> dict[str, Any]:
+    """``metadata`` whose ``gaps`` record lists the runs of samples not valid
+    (``invalid_runs``, as :meth:`GapPlan.record` writes them) and their number (``gaps``),
+    from an estimate's ``valid`` (N,) when the record does not (a baseline's: its samples not
+    valid are those a channel was missing at)."""
+    gaps = metadata.get("gaps")
+    if valid is None or not isinstance(gaps, dict) or "invalid_runs" in gaps:
+        return metadata
+    bad = ~np.asarray(valid, dtype=bool)
+    runs = _runs(bad)
+    return {**metadata, "gaps": {"gaps": len(runs), **gaps, "invalid_samples": int(bad.sum()),
+                                 "invalid_runs": [[int(a), int(b)] for a, b in runs]}}
+
+
+def valid_from_record(record: Any, samples: int) -> NDArray[np.bool_] | None:
+    """The per-sample validity (N,) of an estimate from its ``gaps`` metadata (its
+    ``invalid_runs``), None when the record has none (no gaps, or a file written before the
+    runs were recorded).
+
+    Raises
+    ------
+    DataError
+        When a run lies outside the N samples (the record is not this file's).
+    """
+    runs = record.get("invalid_runs") if isinstance(record, dict) else None
+    if runs is None:
+        return None
+    valid = np.ones(samples, dtype=bool)
+    for run in runs:
+        a, b = (int(v) for v in run)
+        if not 0 <= a < b <= samples:
+            raise DataError(f"gaps: invalid run [{a}, {b}) lies outside the {samples} samples")
+        valid[a:b] = False
+    return valid
 
 
 def _runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
@@ -235,3 +286,59 @@ def run_bridged(run: Callable[[Array, Array | None], tuple[Array, Array]],
         state = X[-1]
         k = end
     return np.vstack(states), np.vstack(outs)
+
+
+def drive_warning(where: str, metadata: Any, distance: Any, dt: float,
+                  valid: Any = None) -> str | None:
+    """The one line a user reads about a drive's gaps, restarts and standstill, or None.
+
+    Parameters
+    ----------
+    where : str
+        The drive (its file), first in the line.
+    metadata : dict
+        The estimate's metadata: its ``gaps`` record (:meth:`GapPlan.record`) and the
+        ``recording``'s ``standstill`` record (a logger's file), if any.
+    distance : array_like, shape (N,)
+        The estimate's distance (m): samples where it does not advance are a standstill.
+    dt : float
+        The sample time (s).
+    valid : array_like of bool, shape (N,), optional
+        The estimate's validity, for a record that does not list it (:func:`with_invalid_runs`).
+    """
+    parts = []
+    if isinstance(metadata, dict):
+        metadata = with_invalid_runs(metadata, valid)
+    gaps = (metadata or {}).get("gaps") if isinstance(metadata, dict) else None
+    if isinstance(gaps, dict) and gaps.get("missing_samples"):
+        count = gaps.get("gaps")
+        total = gaps.get("gap_s", gaps["missing_samples"] * dt)
+        longest = gaps.get("longest_gap_s")
+        parts.append(f"{count if count is not None else 'some'} gap(s) in the channels, "
+                     f"{total:.3f} s in all" +
+                     (f" (longest {longest:.3f} s)" if longest is not None else "") +
+                     f", bridged by {gaps.get('bridge', 'interpolation')}")
+        restarts = gaps.get("restarts_s")
+        if restarts is not None:  # an observer's record (a baseline does not restart)
+            shown = ", ".join(f"{t:g}" for t in restarts[:5]) + \
+                (", ..." if len(restarts) > 5 else "")
+            parts.append(f"{len(restarts)} restart(s) of the estimator" +
+                         (f" at {shown} s from the start" if restarts else ""))
+        if gaps.get("held_samples"):
+            parts.append(f"{gaps['held_samples']} samples held across long gaps")
+        if gaps.get("invalid_samples") is not None:
+            parts.append(f"{gaps['invalid_samples']} samples marked not valid")
+    recording = (metadata or {}).get("recording") if isinstance(metadata, dict) else None
+    stood = recording.get("standstill") if isinstance(recording, dict) else None
+    if isinstance(stood, dict) and stood.get("intervals"):
+        spans = stood["intervals"]
+        parts.append(f"{len(spans)} standstill stretch(es) cut out as gaps, "
+                     f"{stood.get('samples', 0)} samples ("
+                     + ", ".join(f"{s['start_s']:g}-{s['end_s']:g} s" for s in spans[:5])
+                     + (", ..." if len(spans) > 5 else "") + ")")
+    d = np.asarray(distance, dtype=float)
+    still = int(np.count_nonzero(np.diff(d) <= 0)) if d.size > 1 else 0
+    if still:
+        parts.append(f"{still} samples ({still * dt:.3f} s) at standstill (distance not "
+                     "advancing)")
+    return f"{where}: " + "; ".join(parts) if parts else None

@@ -5,10 +5,14 @@ A CSV drive run by an observer on channels that give y directly is streamed: a f
 reads the speed (the gains are designed at the drive's mean speed, as ``estimate`` does), a
 second runs the observer piece by piece (:meth:`Observer.stream`) and writes the estimate file
 piece by piece (:func:`stream_estimate_csv`); in memory stay one piece and the per-sample
-arrays the summary needs (distance, road, wheel states, residual: 11 floats per sample for the
-full car). The estimate file is byte for byte ``modelgen estimate``'s. Other drives (MDF4,
-baselines, channels that need zero-phase preprocessing) are loaded whole, up to
-:data:`MAX_WHOLE_SAMPLES`.
+arrays the summary needs (distance, time, road per tyre in float64, validity: 49 bytes per
+sample for the full car; a 10-minute full-car drive at 1 kHz peaks at 347 MB RSS). The estimate
+file is byte for byte ``modelgen estimate``'s. Other drives are read through
+:func:`~modelgen.world.recording.load_recording` as ``estimate`` reads them and loaded whole,
+up to :data:`MAX_WHOLE_SAMPLES`: MDF4, logger files a sensor file maps, stamps to resample,
+baselines, channels that need zero-phase preprocessing, and drives with a gap in a channel the
+observer reads (``estimate`` interpolates across a gap and fills a wheel's road there from its
+track partner, which a piece cannot; the same 10-minute drive with one gap peaks at 1.6 GB).
 """
 
 from __future__ import annotations
@@ -20,8 +24,10 @@ from typing import Any
 import numpy as np
 
 from modelgen.errors import DataError, ModelgenError
+from modelgen.estimation.gaps import drive_warning, valid_from_record
 from modelgen.fleet.config import BatchConfig
 from modelgen.fleet.segments import drive_rows, failed_row, segment_paths
+from modelgen.io.profile_text import profile_rows
 
 #: Samples above which a drive that cannot be streamed is refused (about 2.3 GB of estimate
 #: for the full car at float64).
@@ -59,7 +65,7 @@ def _process(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveRe
     if streamable:
         first = _first_piece(path, config)
         if first is not None:
-            return _streamed(path, digest, config, out, first)
+            return _streamed(path, digest, config, out, *first)
     return _whole(path, digest, config, out)
 
 
@@ -89,37 +95,73 @@ def _chunk_rows(meas: Any, config: BatchConfig) -> int:
     return max(2, int(round(config.chunk_s / meas.dt)))
 
 
-def _first_piece(path: Path, config: BatchConfig) -> Any:
-    """The first piece when the drive can be streamed (direct channels), else None."""
+def _first_piece(path: Path, config: BatchConfig) -> tuple[Any, tuple[str, ...]] | None:
+    """The first piece and the channels the observer reads, when the drive can be streamed
+    (direct channels), else None."""
     from modelgen.estimation.preprocess import reconstruction
     from modelgen.world.measurement_files import iter_measurement
 
     where = str(path)
     try:
         piece = next(iter_measurement(path, config.vehicle, config.speed_kmh, 1000))
-    except DataError as exc:
-        if "load it whole" in str(exc):
-            return None
-        raise
+    except DataError:
+        # not a modelgen-format CSV read in pieces (MDF4, a logger's own layout, stamps to
+        # resample, a distance without speed) or a bad file: load_recording says which
+        return None
+    if config.sensors and _maps_a_logger(piece, where, config):
+        return None  # units, scales, a time base or speed of the sensor file: read whole
     piece, model, params = _setup(piece, where, config)
     plan = reconstruction(piece, model, params)
-    return piece if plan.direct else None
+    return (piece, plan.channels) if plan.direct else None
 
 
-def _streamed(path: Path, digest: str, config: BatchConfig, out: Path, first: Any
-              ) -> DriveResult:
+def _maps_a_logger(piece: Any, where: str, config: BatchConfig) -> bool:
+    """Whether the sensor file maps a logger's file (``load_recording`` reads it whole)."""
+    from modelgen.estimation.inputs import recorded_vehicle
+    from modelgen.world.sensors import sensor_suite
+
+    model = recorded_vehicle(piece.metadata, where, config.vehicle)
+    suite = sensor_suite(model, config.sensors)
+    return suite.logger is not None and bool(suite.logger.explicit)
+
+
+def _has_gaps(piece: Any, used: tuple[str, ...]) -> bool:
+    """Whether a channel the observer reads (all channels, when one of those is not a column
+    of the piece under that name) holds a NaN."""
+    names = used if all(n in piece.channels for n in used) else tuple(piece.channels)
+    return any(np.isnan(np.asarray(piece.channels[n], dtype=float)).any() for n in names)
+
+
+def _streamed(path: Path, digest: str, config: BatchConfig, out: Path, first: Any,
+              used: tuple[str, ...]) -> DriveResult:
     from modelgen.estimation.estimate_files import stream_estimate_csv
     from modelgen.world.measurement_files import iter_measurement
 
     where = str(path)
     rows = _chunk_rows(first, config)
-    speed = np.concatenate([p.speed for p in iter_measurement(path, config.vehicle,
-                                                              config.speed_kmh, rows)])
+    speeds, gaps = [], False
+    try:
+        for piece in iter_measurement(path, config.vehicle, config.speed_kmh, rows):
+            speeds.append(piece.speed)
+            gaps = gaps or _has_gaps(piece, used)
+    except DataError as exc:
+        if "not uniformly sampled" not in str(exc):
+            raise
+        gaps = True  # jittered stamps further on: load_recording takes them or resamples
+    if gaps:
+        # ``estimate`` bridges a gap by interpolating across it and restarts after a long one,
+        # both looking at the samples after it (and fills a wheel's road from its track
+        # partner a wheelbase ahead): a piece cannot, so a drive with gaps is run whole
+        return _whole(path, digest, config, out)
+    speed = np.concatenate(speeds)
+    del speeds
     _, model, params = _setup(first, where, config)
     obs = _observer(model, params, config, first.dt, float(np.mean(speed)))
 
     keep = _Accumulator(model, params, len(speed), config.segment_m)
     del speed
+
+    keep.start = _drive_start(first)
 
     def pieces() -> Any:
         for piece in iter_measurement(path, config.vehicle, config.speed_kmh, rows):
@@ -132,23 +174,28 @@ def _streamed(path: Path, digest: str, config: BatchConfig, out: Path, first: An
             keep.add(est)
     except DataError as exc:
         raise DataError(f"{where}: {exc}") from None
-    return _result(path, digest, config, model, params, keep, True, out)
+    note = drive_warning(path.name, {}, keep.distance[:keep.filled], first.dt)
+    return _result(path, digest, config, model, params, keep, True, out, note or "")
 
 
 def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResult:
     from modelgen.estimation.baselines import BASELINES, run_baseline
     from modelgen.estimation.estimate_files import save_estimate
-    from modelgen.world.measurement_files import load_measurement
+    from modelgen.estimation.inputs import recorded_parameters, recorded_vehicle
+    from modelgen.world.recording import load_recording
 
     where = str(path)
-    meas = load_measurement(path, config.vehicle, speed_kmh=config.speed_kmh)
+    meas = load_recording(path, vehicle=config.vehicle, sensors=config.sensors,
+                          speed_kmh=config.speed_kmh)
     if len(meas) > MAX_WHOLE_SAMPLES:
         raise DataError(f"{where}: {len(meas)} samples; a drive that cannot be streamed (MDF4, "
                         f"a baseline, zero-phase preprocessing) is loaded whole, which needs "
                         f"about {len(meas) * 600 / 1e9:.1f} GB; the limit is "
                         f"{MAX_WHOLE_SAMPLES} samples: split the file or use a CSV with direct "
                         "channels")
-    meas, model, params = _setup(meas, where, config)
+    model = recorded_vehicle(meas.metadata, where, config.vehicle)  # as ``estimate`` does
+    meas.vehicle = model.name
+    params = recorded_parameters(meas.metadata, model, where, config.params)
     identified = None
     if config.self_identify:
         from modelgen.identification.self_identify import self_identified
@@ -168,11 +215,32 @@ def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResu
         raise DataError(f"{where}: {exc}") from None
     if identified is not None:
         est.metadata["self_identified"] = identified
+    if "recording" in meas.metadata:  # how a logger's file was read, as ``estimate`` records
+        est.metadata["recording"] = meas.metadata["recording"]
     save_estimate(out, est, model.coordinate_units, force=True, coordinates=model.coordinates)
     keep = _Accumulator(model, params, len(meas), config.segment_m)
+    valid = getattr(est, "valid", None)
+    if valid is None:
+        valid = valid_from_record((est.metadata or {}).get("gaps"), len(est.time))
+    kept = np.flatnonzero(profile_rows(est.distance, valid))
+    if kept.size:  # the segments start at the first valid sample, as the IRI's
+        keep.segments.d0 = float(est.distance[kept[0]])
     keep.add_position(meas)
     keep.add(est)
-    return _result(path, digest, config, model, params, keep, False, out)
+    keep.start = _drive_start(meas)
+    note = drive_warning(path.name, est.metadata, est.distance, meas.dt,
+                         getattr(est, "valid", None))
+    return _result(path, digest, config, model, params, keep, False, out, note or "")
+
+
+def _drive_start(meas: Any) -> str:
+    """The drive's start date-time as its file states it (metadata or, for a logger's file,
+    its ``recording``: ``start_time`` (the first ISO 8601 stamp), ``start_utc`` or
+    ``recorded_at``), else empty."""
+    meta = getattr(meas, "metadata", None) or {}
+    recording = meta.get("recording") if isinstance(meta.get("recording"), dict) else {}
+    return next((str(m[k]) for m in (meta, recording)
+                 for k in ("start_time", "start_utc", "recorded_at") if m.get(k)), "")
 
 
 class _Accumulator:
@@ -189,11 +257,14 @@ class _Accumulator:
 
         linear, static, self.geometry = compiled_model(model, params)
         self.distance = np.empty(samples)
+        self.time = np.empty(samples)
+        self.valid = np.ones(samples, dtype=bool)
         self.u = np.empty((samples, len(model.inputs)))
         self.filled = 0
         self.segment_m = float(segment_m)
         self.segments = _SegmentStats(self.segment_m)
         self.ltr = _LoadTransfer(linear, static, axle_pairs(model.inputs), self.segments)
+        self.start = ""  # the drive's start date-time, when its file states one
         self.lat: list[np.ndarray] = []  # float32 offsets from the first position
         self.lon: list[np.ndarray] = []
         self.origin: tuple[float, float] | None = None
@@ -223,6 +294,12 @@ class _Accumulator:
         n = len(est.time)
         k = slice(self.filled, self.filled + n)
         self.distance[k] = est.distance
+        self.time[k] = est.time
+        valid = getattr(est, "valid", None)
+        if valid is None:  # a baseline's estimate says so in its record only
+            valid = valid_from_record((getattr(est, "metadata", None) or {}).get("gaps"), n)
+        if valid is not None:
+            self.valid[k] = valid
         self.u[k] = est.u  # a copy: est.u is a view of the piece's whole output array
         self.filled += n
         diag = getattr(est, "diagnostics", None) or {}
@@ -361,12 +438,16 @@ class _LoadTransfer:
 
 
 def _result(path: Path, digest: str, config: BatchConfig, model: Any, params: Any,
-            keep: _Accumulator, streamed: bool, out: Path) -> DriveResult:
+            keep: _Accumulator, streamed: bool, out: Path, note: str = "") -> DriveResult:
     distance, u = keep.distance[:keep.filled], keep.u[:keep.filled]
     keep.ltr.finish()
     tracks = dict(zip(model.inputs, keep.geometry.tracks, strict=True))
     position = keep.position()
+    n = keep.filled
+    info = {"vehicle": model.name, "drive_start": keep.start,
+            "drive_start_s": float(keep.time[0]) if n else float("nan")}
     rows = drive_rows(path.name, digest, distance, u, tuple(model.inputs), tracks,
-                      keep.segments, keep.ltr.pairs, config.segment_m, position)
+                      keep.segments, keep.ltr.pairs, config.segment_m, position,
+                      time=keep.time[:n], valid=keep.valid[:n], info=info)
     paths = segment_paths(distance, position, rows) if position is not None else None
-    return DriveResult(rows, "ok", "", streamed, str(out), paths)
+    return DriveResult(rows, "ok", note, streamed, str(out), paths)
