@@ -98,7 +98,7 @@ def test_level_and_track_width(tmp_path):
     (("--class", "C", "--seed", "-1"), r"seed must be a non-negative int, got -1"),
     (("--class", "C", "--dx", "0"), r"dx\b.*> 0, got 0\.0"),
     (("--class", "C", "--dx", "150"), r"--dx 150.0 m leaves 1 sample"),
-    (("--class", "C", "--track-width", "-1"), r"track_width\b.*> 0, got -1"),
+    (("--class", "C", "--track-width", "-1"), r"--track-width must\b.*> 0, got -1"),
 ])
 def test_bad_values_exit_1_with_the_message(args, message, tmp_path, capsys):
     out = tmp_path / "road.csv"

@@ -124,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
     sc = replace(sc, **changes, **_world_changes(args))
     load_model(sc.vehicle).load_parameters(sc.params)  # a bad --params fails before any output
     road = _road(args.road, sc) if args.road else None
+    _check_before_work(sc, args, road is None)
     log.info("simulating %s: %s, %.1f km/h, %.0f m at %.0f Hz", sc.name, sc.vehicle,
              sc.speed_kmh, sc.length_m, sc.rate_hz)
     meas = simulate_drive(sc, road=road)
@@ -138,6 +139,29 @@ def run(args: argparse.Namespace) -> int:
     save_measurement(args.out, meas, force=args.force)
     log.info("wrote %s (%d samples, channels %s)", args.out, len(meas), ", ".join(meas.channels))
     return 0
+
+
+def _check_before_work(sc: object, args: argparse.Namespace, random_road: bool) -> None:
+    """Refuse a bad option before the progress line (the simulation would, after it)."""
+    import math
+
+    from modelgen.metrics.iso8608 import iso8608_gd0
+    from modelgen.model.vehicle import load_model
+    from modelgen.world.sensors import sensor_suite
+
+    for flag, value in (("--speed", sc.speed_kmh), ("--length", sc.length_m),  # type: ignore
+                        ("--rate", sc.rate_hz)):  # type: ignore[attr-defined]
+        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            raise SpecError(f"{flag} must be > 0, got {value!r}")
+    if not (math.isfinite(args.noise) and args.noise >= 0):
+        raise SpecError(f"--noise must be a factor >= 0 on the noise sigmas, got {args.noise!r}")
+    sensor_suite(load_model(sc.vehicle), sc.sensors)  # type: ignore[attr-defined]
+    if random_road:
+        iso8608_gd0(sc.road_class)  # type: ignore[attr-defined]
+    if args.gps:
+        from modelgen.world.gps import parse_start
+
+        parse_start(args.gps)
 
 
 def _road(path: Path, sc: object) -> object:

@@ -1,0 +1,132 @@
+"""What every command owes a user whose input is bad: one line, in the words the user typed.
+
+Applied by :func:`modelgen.cli.main` around every command, so that no command module needs an
+edit of its own:
+
+* :func:`folder_given` refuses, before the command runs, a folder where a file (or a name) is
+  expected, saying so; for a measurement it names ``modelgen batch``, which takes folders;
+* :func:`in_cli_words` rewrites a library's name of a value (``speed_kmh``, ``force=True``) into
+  the option the user typed (``--speed``, ``--force``);
+* :func:`one_line` folds a message onto one line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+MEASUREMENT = "a measurement file (.csv or .mf4)"
+#: What a file argument (by its dest) must be: a folder given there is refused, naming this.
+FILE_INPUTS = {
+    "measurement": MEASUREMENT,
+    "measurements": MEASUREMENT,
+    "estimate": "an estimate file written by `modelgen estimate`",
+    "profile": "a profile file (distance m, elevation m)",
+    "road": "a profile file or an OpenCRG surface (.crg)",
+    "reference": "a reference profile file",
+    "params": "a parameter set name or a parameter file (.toml)",
+    "truth_params": "a parameter set name or a parameter file (.toml)",
+    "sensors": "a sensor suite name or a sensor file (.toml)",
+    "vehicle": "a built-in vehicle or a vehicle file (.py)",
+    "name": "a built-in vehicle or a vehicle file (.py)",
+}
+#: What to say about a folder of drives given as a command's positional measurement(s):
+#: ``modelgen batch`` takes folders.
+BATCH_HINT = {
+    ("estimate", "measurement"): "to estimate every drive in it: modelgen batch {0} --out DIR",
+    ("identify", "measurements"): "give the drives' files (e.g. {0}/*.csv); to estimate every "
+    "drive in it: modelgen batch {0} --out DIR",
+}
+
+#: Library names of a value -> the dest of the option that sets it (besides each option's own
+#: dest): ``Scenario.speed_kmh`` is ``--speed``.
+LIBRARY_NAMES = {
+    "speed_kmh": "speed",
+    "length_m": "length",
+    "rate_hz": "rate",
+    "rate": "rate",
+    "segment length": "segment",
+    "speed range": "speed_range",
+    "GPS start": "gps",
+}
+
+
+def typed_flags(actions: Iterable[argparse.Action], argv: Sequence[str]) -> dict[str, str]:
+    """``{dest: the option string the user typed}`` for every option given in ``argv``."""
+    given = {a.split("=", 1)[0] for a in argv if a.startswith("-")}
+    out: dict[str, str] = {}
+    for action in actions:
+        for flag in action.option_strings:
+            if flag in given:
+                out.setdefault(action.dest, flag)
+    return out
+
+
+def flag_of(action: argparse.Action, typed: dict[str, str]) -> str:
+    """The option string to name ``action`` by: the one typed, else its longest."""
+    return typed.get(action.dest) or max(action.option_strings, key=len)
+
+
+def folder_given(command: str, args: argparse.Namespace, actions: Iterable[argparse.Action],
+                 argv: Sequence[str]) -> str | None:
+    """The one-line refusal of the first folder given where :data:`FILE_INPUTS` expects a file
+    or a name, or None when there is none.
+
+    Parameters
+    ----------
+    command : str
+        The sub-command's name (``estimate``).
+    args : argparse.Namespace
+        The parsed arguments.
+    actions : iterable of argparse.Action
+        The sub-command's arguments.
+    argv : sequence of str
+        The command line as typed (to name the flag the user typed).
+    """
+    actions = list(actions)
+    typed = typed_flags(actions, argv)
+    for action in actions:
+        what = FILE_INPUTS.get(action.dest)
+        value = getattr(args, action.dest, None)
+        if what is None or value is None:
+            continue
+        for item in value if isinstance(value, list | tuple) else [value]:
+            if not isinstance(item, str | Path) or not Path(item).is_dir():
+                continue
+            named = f"{flag_of(action, typed)} {item}" if action.option_strings else f"{item}"
+            message = f"{named} is a folder, not {what}"
+            hint = BATCH_HINT.get((command, action.dest))
+            if hint is not None:
+                message += "; " + hint.format(item)
+            return message
+    return None
+
+
+def in_cli_words(message: str, actions: Iterable[argparse.Action], argv: Sequence[str]) -> str:
+    """``message`` with the library's names of the values the user typed replaced by the
+    options that set them.
+
+    ``--force (force=True)`` becomes ``--force``. ``NAME [unit] must ...`` (or ``needs``) at the
+    start of the message or of a clause (after ``": "``) becomes ``--flag must ...``, for NAME an
+    option's dest (``track_width``) or one of :data:`LIBRARY_NAMES` (``speed_kmh``), and only
+    when the user typed that option: a name that came from a file's header is left alone.
+    """
+    message = message.replace("--force (force=True)", "--force")
+    actions = [a for a in actions if a.option_strings]
+    typed = typed_flags(actions, argv)
+    names = {a.dest: a.dest for a in actions}
+    names.update(LIBRARY_NAMES)
+    for name in sorted(names, key=len, reverse=True):  # "segment length" before "length"
+        dest = names[name]
+        if dest not in typed:
+            continue
+        pattern = rf"(^|: ){re.escape(name)}(?: \[[^\]]*\])? (must|needs)\b"
+        message = re.sub(pattern, rf"\g<1>{typed[dest]} \g<2>", message)
+    return message
+
+
+def one_line(message: str) -> str:
+    """``message`` on one line: line breaks and runs of blanks become single blanks."""
+    return " ".join(str(message).split())
