@@ -17,7 +17,7 @@ import pkgutil
 import sys
 import traceback
 
-from modelgen.cli._contract import folder_given, in_cli_words, one_line
+from modelgen.cli._contract import folder_given, in_cli_words, one_line, out_of_bounds
 from modelgen.cli._parser import Parser, VersionAction
 from modelgen.errors import ModelgenError
 
@@ -54,8 +54,9 @@ def main(argv: list[str] | None = None) -> int:
 
     A failing command prints one line on stderr, ``modelgen COMMAND: error: ...``, in the words
     the user typed (:mod:`modelgen.cli._contract`), and returns 1; a folder given where a file
-    is expected is refused before the command runs. An unexpected exception (a bug) is one line
-    too, with the traceback only under ``--verbose``.
+    is expected, or a number outside its option's range, is refused before the command runs.
+    An unexpected exception (a bug) is one line too, with the traceback only under
+    ``--verbose``.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
@@ -71,9 +72,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     actions = _command_actions(parser, args)
     where = f"modelgen {args.command}"
-    folder = folder_given(args.command, args, actions, argv)
-    if folder is not None:
-        print(f"{where}: error: {folder}", file=sys.stderr)
+    refusal = folder_given(args.command, args, actions, argv) or \
+        out_of_bounds(args.command, args, actions, argv)
+    if refusal is not None:
+        print(f"{where}: error: {refusal}", file=sys.stderr)
         return 1
     try:
         return int(args.func(args) or 0)

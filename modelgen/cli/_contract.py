@@ -5,6 +5,8 @@ edit of its own:
 
 * :func:`folder_given` refuses, before the command runs, a folder where a file (or a name) is
   expected, saying so; for a measurement it names ``modelgen batch``, which takes folders;
+* :func:`out_of_bounds` refuses, before the command runs, a number outside its option's range
+  (``--speed -3``);
 * :func:`in_cli_words` rewrites a library's name of a value (``speed_kmh``, ``force=True``) into
   the option the user typed (``--speed``, ``--force``);
 * :func:`one_line` folds a message onto one line.
@@ -13,8 +15,9 @@ edit of its own:
 from __future__ import annotations
 
 import argparse
+import math
 import re
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
 MEASUREMENT = "a measurement file (.csv or .mf4)"
@@ -51,6 +54,41 @@ LIBRARY_NAMES = {
     "speed range": "speed_range",
     "GPS start": "gps",
 }
+
+
+#: Bounds of numeric options, by dest: (the test, what would be valid). A value the user typed
+#: outside them is refused before the command runs (so before any progress line); options a
+#: command checks with a message of its own (``iri --segment``, ``road --dx``) are left out.
+BOUNDS: dict[str, tuple[Callable[[float], bool], str]] = {
+    "speed": (lambda v: v > 0, "> 0 km/h"),
+    "length": (lambda v: v > 0, "> 0 m"),
+    "rate": (lambda v: v > 0, "> 0 Hz"),
+    "noise": (lambda v: v >= 0, "a factor >= 0 (0: noise-free)"),
+    "bootstrap": (lambda v: v >= 2, "an integer >= 2 (replicates of the 95 % intervals)"),
+    "speed_step": (lambda v: v > 0, "> 0 km/h"),
+    "segment_m": (lambda v: v > 0, "> 0 m"),
+}
+#: Commands whose options of these names mean something else or are checked otherwise.
+BOUNDS_EXEMPT = {("iri", "segment"), ("road", "length")}
+
+
+def out_of_bounds(command: str, args: argparse.Namespace,
+                  actions: Iterable[argparse.Action], argv: Sequence[str]) -> str | None:
+    """The one-line refusal of the first typed numeric option outside :data:`BOUNDS`, or None.
+
+    Not-a-number and infinite values are refused too (argparse's ``float`` takes ``nan``).
+    """
+    actions = [a for a in actions if a.option_strings and a.dest in BOUNDS]
+    typed = typed_flags(actions, argv)
+    for action in actions:
+        value = getattr(args, action.dest, None)
+        if action.dest not in typed or (command, action.dest) in BOUNDS_EXEMPT or not \
+                isinstance(value, int | float) or isinstance(value, bool):
+            continue
+        test, valid = BOUNDS[action.dest]
+        if not (math.isfinite(value) and test(value)):
+            return f"{typed[action.dest]} must be {valid}, got {value!r}"
+    return None
 
 
 def typed_flags(actions: Iterable[argparse.Action], argv: Sequence[str]) -> dict[str, str]:

@@ -68,8 +68,6 @@ def run(args: argparse.Namespace) -> int:
 
     if not (args.segment > 0 and args.chunk > 0):
         raise SpecError("--segment (m) and --chunk (s) must be > 0")
-    if args.speed is not None and not args.speed > 0:  # else every drive fails alike
-        raise SpecError(f"--speed must be > 0 km/h, got {args.speed!r}")
     if args.workers is not None and args.workers < 1:
         raise SpecError(f"--workers must be >= 1, got {args.workers}")
     inputs = expand_inputs(args.inputs)

@@ -143,18 +143,11 @@ def run(args: argparse.Namespace) -> int:
 
 def _check_before_work(sc: object, args: argparse.Namespace, random_road: bool) -> None:
     """Refuse a bad option before the progress line (the simulation would, after it)."""
-    import math
-
     from modelgen.metrics.iso8608 import iso8608_gd0
     from modelgen.model.vehicle import load_model
     from modelgen.world.sensors import sensor_suite
 
-    for flag, value in (("--speed", sc.speed_kmh), ("--length", sc.length_m),  # type: ignore
-                        ("--rate", sc.rate_hz)):  # type: ignore[attr-defined]
-        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-            raise SpecError(f"{flag} must be > 0, got {value!r}")
-    if not (math.isfinite(args.noise) and args.noise >= 0):
-        raise SpecError(f"--noise must be a factor >= 0 on the noise sigmas, got {args.noise!r}")
+    # --speed, --length, --rate and --noise: modelgen.cli._contract.BOUNDS, before dispatch
     sensor_suite(load_model(sc.vehicle), sc.sensors)  # type: ignore[attr-defined]
     if random_road:
         iso8608_gd0(sc.road_class)  # type: ignore[attr-defined]
