@@ -35,6 +35,13 @@ FILE_INPUTS = {
     "vehicle": "a built-in vehicle or a vehicle file (.py)",
     "name": "a built-in vehicle or a vehicle file (.py)",
 }
+#: Outputs that are files, by (command, dest): an existing folder there is refused up front
+#: (else it is found only when the finished file is moved onto it).
+FILE_OUTPUTS = {("simulate", "out"): "a measurement file (.csv or .mf4)",
+                ("estimate", "out"): "an estimate file (.csv or .erd)",
+                ("identify", "out"): "a parameter file (.toml)",
+                ("road", "out"): "a profile file (.csv)",
+                ("batch", "geojson"): "a GeoJSON file"}
 #: What to say about a folder of drives given as a command's positional measurement(s):
 #: ``modelgen batch`` takes folders.
 BATCH_HINT = {
@@ -68,20 +75,28 @@ BOUNDS: dict[str, tuple[Callable[[float], bool], str]] = {
     "speed_step": (lambda v: v > 0, "> 0 km/h"),
     "segment_m": (lambda v: v > 0, "> 0 m"),
 }
+#: Word options, by dest: (the valid words, upper case; what would be valid).
+WORDS = {"road_class": (frozenset("ABCDEFGH"), "an ISO 8608 class A-H (case-insensitive)")}
 #: Commands whose options of these names mean something else or are checked otherwise.
 BOUNDS_EXEMPT = {("iri", "segment"), ("road", "length")}
 
 
 def out_of_bounds(command: str, args: argparse.Namespace,
                   actions: Iterable[argparse.Action], argv: Sequence[str]) -> str | None:
-    """The one-line refusal of the first typed numeric option outside :data:`BOUNDS`, or None.
+    """The one-line refusal of the first typed option outside :data:`BOUNDS` (numbers) or
+    :data:`WORDS`, or None.
 
     Not-a-number and infinite values are refused too (argparse's ``float`` takes ``nan``).
     """
-    actions = [a for a in actions if a.option_strings and a.dest in BOUNDS]
+    actions = [a for a in actions if a.option_strings and a.dest in {*BOUNDS, *WORDS}]
     typed = typed_flags(actions, argv)
     for action in actions:
         value = getattr(args, action.dest, None)
+        if action.dest in WORDS and action.dest in typed and isinstance(value, str):
+            words, valid = WORDS[action.dest]
+            if value.upper() not in words:
+                return f"{typed[action.dest]} must be {valid}, got {value!r}"
+            continue
         if action.dest not in typed or (command, action.dest) in BOUNDS_EXEMPT or not \
                 isinstance(value, int | float) or isinstance(value, bool):
             continue
@@ -109,8 +124,8 @@ def flag_of(action: argparse.Action, typed: dict[str, str]) -> str:
 
 def folder_given(command: str, args: argparse.Namespace, actions: Iterable[argparse.Action],
                  argv: Sequence[str]) -> str | None:
-    """The one-line refusal of the first folder given where :data:`FILE_INPUTS` expects a file
-    or a name, or None when there is none.
+    """The one-line refusal of the first folder given where :data:`FILE_INPUTS` or
+    :data:`FILE_OUTPUTS` expect a file (or a name), or None when there is none.
 
     Parameters
     ----------
@@ -126,7 +141,7 @@ def folder_given(command: str, args: argparse.Namespace, actions: Iterable[argpa
     actions = list(actions)
     typed = typed_flags(actions, argv)
     for action in actions:
-        what = FILE_INPUTS.get(action.dest)
+        what = FILE_OUTPUTS.get((command, action.dest)) or FILE_INPUTS.get(action.dest)
         value = getattr(args, action.dest, None)
         if what is None or value is None:
             continue

@@ -70,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
         raise SpecError("--segment (m) and --chunk (s) must be > 0")
     if args.workers is not None and args.workers < 1:
         raise SpecError(f"--workers must be >= 1, got {args.workers}")
+    _check_shared_options(args)
     inputs = expand_inputs(args.inputs)
     config = BatchConfig(args.vehicle, args.params, args.sensors, args.estimator, args.scheme,
                          args.gains, args.road_class, args.precision, args.speed,
@@ -96,3 +97,18 @@ def run(args: argparse.Namespace) -> int:
     for name, message in report.failed:
         print(f"modelgen batch: {name}: failed: {message}", file=sys.stderr)
     return 1 if report.failed else 0
+
+
+def _check_shared_options(args: argparse.Namespace) -> None:
+    """Refuse, before any drive runs and anything is written, the options every drive shares
+    (else each drive fails alike, a row each): --vehicle, and with it --params and --sensors."""
+    if args.vehicle is None:
+        return
+    from modelgen.model.vehicle import load_model
+    from modelgen.world.sensors import sensor_suite
+
+    model = load_model(args.vehicle)
+    if args.params is not None:
+        model.load_parameters(args.params)
+    if args.sensors is not None:
+        sensor_suite(model, args.sensors)
