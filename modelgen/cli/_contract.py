@@ -42,6 +42,10 @@ FILE_OUTPUTS = {("simulate", "out"): "a measurement file (.csv or .mf4)",
                 ("identify", "out"): "a parameter file (.toml)",
                 ("road", "out"): "a profile file (.csv)",
                 ("batch", "geojson"): "a GeoJSON file"}
+#: The formats a file output's suffix picks (lower case): another suffix is refused up front
+#: (else the writer refuses it after the work).
+OUTPUT_SUFFIXES = {("simulate", "out"): (".csv", ".mf4", ".mdf"),
+                   ("estimate", "out"): (".csv", ".erd")}
 #: What to say about a folder of drives given as a command's positional measurement(s):
 #: ``modelgen batch`` takes folders.
 BATCH_HINT = {
@@ -124,8 +128,9 @@ def flag_of(action: argparse.Action, typed: dict[str, str]) -> str:
 
 def folder_given(command: str, args: argparse.Namespace, actions: Iterable[argparse.Action],
                  argv: Sequence[str]) -> str | None:
-    """The one-line refusal of the first folder given where :data:`FILE_INPUTS` or
-    :data:`FILE_OUTPUTS` expect a file (or a name), or None when there is none.
+    """The one-line refusal of an output whose suffix :data:`OUTPUT_SUFFIXES` does not know, or
+    of the first folder given where :data:`FILE_INPUTS` or :data:`FILE_OUTPUTS` expect a file
+    (or a name); None when there is none.
 
     Parameters
     ----------
@@ -140,6 +145,12 @@ def folder_given(command: str, args: argparse.Namespace, actions: Iterable[argpa
     """
     actions = list(actions)
     typed = typed_flags(actions, argv)
+    for action in actions:
+        suffixes = OUTPUT_SUFFIXES.get((command, action.dest))
+        value = getattr(args, action.dest, None)
+        if suffixes and value is not None and Path(value).suffix.lower() not in suffixes:
+            return (f"{flag_of(action, typed)} {value}: unknown format "
+                    f"{Path(value).suffix!r}; valid: {', '.join(suffixes)}")
     for action in actions:
         what = FILE_OUTPUTS.get((command, action.dest)) or FILE_INPUTS.get(action.dest)
         value = getattr(args, action.dest, None)
