@@ -128,9 +128,9 @@ def flag_of(action: argparse.Action, typed: dict[str, str]) -> str:
 
 def folder_given(command: str, args: argparse.Namespace, actions: Iterable[argparse.Action],
                  argv: Sequence[str]) -> str | None:
-    """The one-line refusal of an output whose suffix :data:`OUTPUT_SUFFIXES` does not know, or
-    of the first folder given where :data:`FILE_INPUTS` or :data:`FILE_OUTPUTS` expect a file
-    (or a name); None when there is none.
+    """The one-line refusal of the first folder given where :data:`FILE_INPUTS` or
+    :data:`FILE_OUTPUTS` expect a file (or a name), else of an output whose suffix
+    :data:`OUTPUT_SUFFIXES` does not know; None when there is neither.
 
     Parameters
     ----------
@@ -146,12 +146,6 @@ def folder_given(command: str, args: argparse.Namespace, actions: Iterable[argpa
     actions = list(actions)
     typed = typed_flags(actions, argv)
     for action in actions:
-        suffixes = OUTPUT_SUFFIXES.get((command, action.dest))
-        value = getattr(args, action.dest, None)
-        if suffixes and value is not None and Path(value).suffix.lower() not in suffixes:
-            return (f"{flag_of(action, typed)} {value}: unknown format "
-                    f"{Path(value).suffix!r}; valid: {', '.join(suffixes)}")
-    for action in actions:
         what = FILE_OUTPUTS.get((command, action.dest)) or FILE_INPUTS.get(action.dest)
         value = getattr(args, action.dest, None)
         if what is None or value is None:
@@ -165,6 +159,12 @@ def folder_given(command: str, args: argparse.Namespace, actions: Iterable[argpa
             if hint is not None:
                 message += "; " + hint.format(item)
             return message
+    for action in actions:
+        suffixes = OUTPUT_SUFFIXES.get((command, action.dest))
+        value = getattr(args, action.dest, None)
+        if suffixes and value is not None and Path(value).suffix.lower() not in suffixes:
+            return (f"{flag_of(action, typed)} {value}: unknown format "
+                    f"{Path(value).suffix!r}; valid: {', '.join(suffixes)}")
     return None
 
 

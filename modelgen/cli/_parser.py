@@ -80,7 +80,19 @@ def completed_help(action: argparse.Action) -> str | None:
 
 
 class HelpFormatter(argparse.HelpFormatter):
-    """argparse's formatter, each option's help completed by :func:`completed_help`."""
+    """argparse's formatter, each option's help completed by :func:`completed_help`, lines
+    broken at blanks only (never inside ``--speed-range`` or ``semitrailer-roll``)."""
+
+    def _split_lines(self, text: str, width: int) -> list[str]:
+        import textwrap
+
+        return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False)
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        import textwrap
+
+        return textwrap.fill(" ".join(text.split()), width, initial_indent=indent,
+                             subsequent_indent=indent, break_on_hyphens=False)
 
     def _format_action(self, action: argparse.Action) -> str:
         text = completed_help(action)
