@@ -144,7 +144,7 @@ def version_text() -> str:
     over each one's name and layout hash, the layout the Python side checks when it loads one;
     in a source checkout also the inputs hash in the banner of ``generated/registry.c``.
     """
-    import modelgen
+    from modelgen import __version__
 
     parts = [f"Python {sys.version.split()[0]}"]
     try:
@@ -156,13 +156,13 @@ def version_text() -> str:
         digest = hashlib.sha256("\n".join(
             f"{n} {_core.info(n)['layout_hash']}" for n in names).encode()).hexdigest()
         parts.append(f"core {len(names)} observers, layouts sha256 {digest[:12]}")
-    registry = Path(modelgen.__file__).resolve().parent.parent / "generated" / "registry.c"
+    registry = Path(__file__).resolve().parents[2] / "generated" / "registry.c"
     if registry.is_file():
         for line in registry.read_text(encoding="utf-8").splitlines()[:6]:
             if "inputs sha256 " in line:
                 digest = line.split("inputs sha256 ", 1)[1].split()[0].rstrip(";,.()")
                 parts.append(f"generated/ inputs sha256 {digest[:12]}")
-    return f"modelgen {modelgen.__version__} ({'; '.join(parts)})"
+    return f"modelgen {__version__} ({'; '.join(parts)})"
 
 
 class VersionAction(argparse.Action):
