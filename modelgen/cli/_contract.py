@@ -81,8 +81,8 @@ BOUNDS: dict[str, tuple[Callable[[float], bool], str]] = {
 }
 #: Word options, by dest: (the valid words, upper case; what would be valid).
 WORDS = {"road_class": (frozenset("ABCDEFGH"), "an ISO 8608 class A-H (case-insensitive)")}
-#: Commands whose options of these names mean something else or are checked otherwise.
-BOUNDS_EXEMPT = {("iri", "segment"), ("road", "length")}
+#: Options of these names that a command checks itself, with a message of its own.
+BOUNDS_EXEMPT = {("iri", "segment"), ("road", "length"), ("road", "road_class")}
 
 
 def out_of_bounds(command: str, args: argparse.Namespace,
@@ -96,13 +96,14 @@ def out_of_bounds(command: str, args: argparse.Namespace,
     typed = typed_flags(actions, argv)
     for action in actions:
         value = getattr(args, action.dest, None)
-        if action.dest in WORDS and action.dest in typed and isinstance(value, str):
+        if action.dest not in typed or (command, action.dest) in BOUNDS_EXEMPT:
+            continue
+        if action.dest in WORDS:
             words, valid = WORDS[action.dest]
-            if value.upper() not in words:
+            if isinstance(value, str) and value.upper() not in words:
                 return f"{typed[action.dest]} must be {valid}, got {value!r}"
             continue
-        if action.dest not in typed or (command, action.dest) in BOUNDS_EXEMPT or not \
-                isinstance(value, int | float) or isinstance(value, bool):
+        if not isinstance(value, int | float) or isinstance(value, bool):
             continue
         test, valid = BOUNDS[action.dest]
         if not (math.isfinite(value) and test(value)):
