@@ -72,6 +72,16 @@ BAD = [
      ["--noise must be"]),
     (["simulate", "--scenario", "quarter-car", "--length", "50", "--sensors", "nosuch", "--out",
       "s.csv"], 1, ["unknown sensor suite 'nosuch'"]),
+    (["simulate", "--scenario", "quarter-car", "--length", "0.001", "--out", "s.csv"], 1,
+     ["--length 0.001 m gives one sample", "more than 0.01 m"]),
+    (["simulate", "--scenario", "quarter-car", "--truth-params", "nosuch", "--out", "s.csv"],
+     1, ["unknown parameter set 'nosuch'"]),
+    (["simulate", "--scenario", "quarter-car", "--perturb", "nosuch=1.2", "--out", "s.csv"],
+     1, ["perturbation 'nosuch' selects no parameter"]),
+    (["simulate", "--scenario", "quarter-car", "--dropouts", "5/1", "--out", "s.csv"], 1,
+     ["--dropouts", "0 < SECONDS < EVERY"]),
+    (["simulate", "--scenario", "quarter-car", "--bias", "nan", "--out", "s.csv"], 1,
+     ["--bias must be a finite factor"]),
     (["simulate", "--vehicle", "quarter_car", "--class", "Z", "--out", "s.csv"], 1,
      ["--class must be an ISO 8608 class A-H"]),
     (["simulate", "--scenario", "quarter-car", "--gps", "99,0", "--out", "s.csv"], 1,
@@ -94,6 +104,8 @@ BAD = [
     (["estimate", "m.csv", "--sensors", "drives", "--out", "x.csv"], 1,
      ["--sensors drives is a folder", "sensor"]),
     (["estimate", "m.csv", "--out", "x.out"], 1, ["--out x.out", ".csv", ".erd"]),
+    (["estimate", "m.csv", "--baked", "--params", "golden", "--out", "x.csv"], 1,
+     ["--baked runs the variant", "drop --baked for 'golden'"]),
     (["estimate", "m.csv", "--out", "x.csv", "--bogus"], 2,
      ["modelgen estimate: error: ", "--bogus"]),
     (["estimate", "m.csv"], 2, ["--out"]),
@@ -138,8 +150,8 @@ BAD = [
     (["no-such-command"], 2, ["modelgen: error: ", "no-such-command"]),
 ]
 #: Library names of values that must never reach a user of the command line.
-LEAKS = ("force=True", "speed_kmh", "length_m", "rate_hz", "road_class", "track_width",
-         "Traceback")
+LEAKS = ("force=True", "baked=", "speed_kmh", "length_m", "rate_hz", "road_class",
+         "track_width", "faults.", "Traceback")
 
 
 @pytest.mark.parametrize(("argv", "code", "fragments"), BAD,

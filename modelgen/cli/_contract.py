@@ -78,6 +78,8 @@ BOUNDS: dict[str, tuple[Callable[[float], bool], str]] = {
     "bootstrap": (lambda v: v >= 2, "an integer >= 2 (replicates of the 95 % intervals)"),
     "speed_step": (lambda v: v > 0, "> 0 km/h"),
     "segment_m": (lambda v: v > 0, "> 0 m"),
+    "bias": (lambda v: True, "a finite factor"),
+    "drift": (lambda v: True, "a finite factor"),
 }
 #: Word options, by dest: (the valid words, upper case; what would be valid).
 WORDS = {"road_class": (frozenset("ABCDEFGH"), "an ISO 8608 class A-H (case-insensitive)")}
@@ -173,14 +175,21 @@ def in_cli_words(message: str, actions: Iterable[argparse.Action], argv: Sequenc
     """``message`` with the library's names of the values the user typed replaced by the
     options that set them.
 
-    ``--force (force=True)`` becomes ``--force``. ``NAME [unit] must ...`` (or ``needs``) at the
-    start of the message or of a clause (after ``": "``) becomes ``--flag must ...``, for NAME an
-    option's dest (``track_width``) or one of :data:`LIBRARY_NAMES` (``speed_kmh``), and only
-    when the user typed that option: a name that came from a file's header is left alone.
+    ``--force (force=True)`` becomes ``--force``; a typed flag's ``baked=True`` becomes
+    ``--baked`` and ``use baked=False`` ``drop --baked``. ``NAME [unit] must ...`` (or
+    ``needs``) at the start of the message or of a clause (after ``": "``) becomes ``--flag
+    must ...``, for NAME an option's dest (``track_width``) or one of :data:`LIBRARY_NAMES`
+    (``speed_kmh``), and only when the user typed that option: a name that came from a file's
+    header is left alone.
     """
     message = message.replace("--force (force=True)", "--force")
     actions = [a for a in actions if a.option_strings]
     typed = typed_flags(actions, argv)
+    for action in actions:  # a flag's keyword: "baked=True ...; use baked=False"
+        if action.nargs == 0 and action.dest in typed:
+            flag = typed[action.dest]
+            message = re.sub(rf"\buse {action.dest}=False\b", f"drop {flag}", message)
+            message = re.sub(rf"\b{action.dest}=True\b", flag, message)
     names = {a.dest: a.dest for a in actions}
     names.update(LIBRARY_NAMES)
     for name in sorted(names, key=len, reverse=True):  # "segment length" before "length"

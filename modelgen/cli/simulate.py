@@ -6,8 +6,12 @@ import argparse
 import logging
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from modelgen.errors import SpecError
+
+if TYPE_CHECKING:
+    from modelgen.world.scenarios import Scenario
 
 log = logging.getLogger("modelgen")
 
@@ -89,9 +93,9 @@ def _world_changes(args: argparse.Namespace) -> dict[str, object]:
             dropout_s, every_s = float(length), float(every)
         except ValueError:
             sep = ""
-        if not sep:
-            raise SpecError(f"--dropouts: expected SECONDS/EVERY (e.g. 0.05/10), got "
-                            f"{args.dropouts!r}")
+        if not sep or not 0 < dropout_s < every_s:
+            raise SpecError(f"--dropouts: expected SECONDS/EVERY with 0 < SECONDS < EVERY "
+                            f"(e.g. 0.05/10), got {args.dropouts!r}")
     if args.bias or args.drift or dropout_s:
         changes["faults"] = SensorFaults(bias=args.bias, drift=args.drift, dropout_s=dropout_s,
                                          dropout_every_s=every_s)
@@ -141,16 +145,28 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_before_work(sc: object, args: argparse.Namespace, random_road: bool) -> None:
-    """Refuse a bad option before the progress line (the simulation would, after it)."""
+def _check_before_work(sc: Scenario, args: argparse.Namespace, random_road: bool) -> None:
+    """Refuse a bad option before the progress line (the simulation would, after it).
+
+    --speed, --length, --rate, --noise, --bias and --drift are in range already
+    (:data:`modelgen.cli._contract.BOUNDS`, before dispatch).
+    """
     from modelgen.metrics.iso8608 import iso8608_gd0
     from modelgen.model.vehicle import load_model
+    from modelgen.world.scenarios import truth_parameters
     from modelgen.world.sensors import sensor_suite
 
-    # --speed, --length, --rate and --noise: modelgen.cli._contract.BOUNDS, before dispatch
-    sensor_suite(load_model(sc.vehicle), sc.sensors)  # type: ignore[attr-defined]
+    model = load_model(sc.vehicle)
+    sensor_suite(model, sc.sensors)
+    truth_parameters(sc, model)  # --truth-params, --perturb
+    if sc.speed_profile is None:
+        step_m = sc.speed_kmh / 3.6 / sc.rate_hz
+        if round(sc.length_m / step_m) < 1:  # the drive would be one sample
+            raise SpecError(f"--length {sc.length_m:g} m gives one sample at "
+                            f"{sc.speed_kmh:g} km/h and {sc.rate_hz:g} Hz; valid: more than "
+                            f"{step_m / 2:.3g} m (half a sample step)")
     if random_road:
-        iso8608_gd0(sc.road_class)  # type: ignore[attr-defined]
+        iso8608_gd0(sc.road_class)
     if args.gps:
         from modelgen.world.gps import parse_start
 
