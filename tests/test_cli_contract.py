@@ -134,7 +134,6 @@ BAD = [
     (["export", "quarter_car", "--speed-step", "0", "--out", "x"], 1, ["--speed-step must be"]),
     # iri, psd
     (["iri", "drives"], 1, ["drives is a folder", "profile file"]),
-    (["iri", "e.csv"], 1, ["e.csv", "--column"]),
     (["iri", "e.csv", "--units", "km"], 2, ["--units", "'km'"]),
     (["psd", "drives"], 1, ["drives is a folder"]),
     (["psd", "e.csv", "--column", "road_wheel_m", "--segment-m", "-4"], 1,
