@@ -99,10 +99,13 @@ BAD = [
      ["--road-class must be an ISO 8608 class"]),
     (["estimate", "drives", "--out", "x.csv"], 1,
      ["drives is a folder", "measurement file", "modelgen batch drives"]),
+    (["estimate", "m.csv", "--params", "drives/", "--out", "x.csv"], 1,
+     ["--params drives/ is a folder", "parameter"]),
+    (["estimate", "m.csv", "--sensors", "./drives", "--out", "x.csv"], 1,
+     ["--sensors ./drives is a folder", "sensor"]),
+    # a folder that happens to bear a name is not taken for the path: the name is looked up
     (["estimate", "m.csv", "--params", "drives", "--out", "x.csv"], 1,
-     ["--params drives is a folder", "parameter"]),
-    (["estimate", "m.csv", "--sensors", "drives", "--out", "x.csv"], 1,
-     ["--sensors drives is a folder", "sensor"]),
+     ["unknown parameter set 'drives'"]),
     (["estimate", "m.csv", "--out", "x.out"], 1, ["--out x.out", ".csv", ".erd"]),
     (["estimate", "m.csv", "--baked", "--params", "golden", "--out", "x.csv"], 1,
      ["--baked runs the variant", "drop --baked for 'golden'"]),
@@ -144,8 +147,8 @@ BAD = [
      ["--track-width must be"]),
     (["road", "--class", "C", "--length", "100", "--out", "drives", "--force"], 1,
      ["--out drives is a folder"]),
-    (["check", "drives"], 1, ["drives is a folder", "vehicle"]),
-    (["model", "quarter_car", "--params", "drives"], 1, ["--params drives is a folder"]),
+    (["check", "drives/"], 1, ["drives/ is a folder", "vehicle"]),
+    (["model", "quarter_car", "--params", "drives/"], 1, ["--params drives/ is a folder"]),
     (["no-such-command"], 2, ["modelgen: error: ", "no-such-command"]),
 ]
 #: Library names of values that must never reach a user of the command line.

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import re
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
@@ -35,6 +36,10 @@ FILE_INPUTS = {
     "vehicle": "a built-in vehicle or a vehicle file (.py)",
     "name": "a built-in vehicle or a vehicle file (.py)",
 }
+#: Of these, the ones that take a name as well: a folder there is refused only when the value
+#: is written as a path (``sets/``, ``./sets``), so that a folder beside the user that happens
+#: to be called ``passenger`` does not shadow the parameter set of that name.
+NAME_OR_FILE = {"params", "truth_params", "sensors", "vehicle", "name"}
 #: Outputs that are files, by (command, dest): an existing folder there is refused up front
 #: (else it is found only when the finished file is moved onto it).
 FILE_OUTPUTS = {("simulate", "out"): "a measurement file (.csv or .mf4)",
@@ -156,6 +161,8 @@ def folder_given(command: str, args: argparse.Namespace, actions: Iterable[argpa
         for item in value if isinstance(value, list | tuple) else [value]:
             if not isinstance(item, str | Path) or not Path(item).is_dir():
                 continue
+            if action.dest in NAME_OR_FILE and not _written_as_path(str(item)):
+                continue  # a name; the command says whether it knows it
             named = f"{flag_of(action, typed)} {item}" if action.option_strings else f"{item}"
             message = f"{named} is a folder, not {what}"
             hint = BATCH_HINT.get((command, action.dest))
@@ -169,6 +176,10 @@ def folder_given(command: str, args: argparse.Namespace, actions: Iterable[argpa
             return (f"{flag_of(action, typed)} {value}: unknown format "
                     f"{Path(value).suffix!r}; valid: {', '.join(suffixes)}")
     return None
+
+
+def _written_as_path(text: str) -> bool:
+    return text in (".", "..") or "/" in text or os.sep in text
 
 
 def in_cli_words(message: str, actions: Iterable[argparse.Action], argv: Sequence[str]) -> str:
