@@ -6,8 +6,12 @@ import argparse
 import logging
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from modelgen.errors import SpecError
+
+if TYPE_CHECKING:
+    from modelgen.world.scenarios import Scenario
 
 log = logging.getLogger("modelgen")
 
@@ -89,9 +93,9 @@ def _world_changes(args: argparse.Namespace) -> dict[str, object]:
             dropout_s, every_s = float(length), float(every)
         except ValueError:
             sep = ""
-        if not sep:
-            raise SpecError(f"--dropouts: expected SECONDS/EVERY (e.g. 0.05/10), got "
-                            f"{args.dropouts!r}")
+        if not sep or not 0 < dropout_s < every_s:
+            raise SpecError(f"--dropouts: expected SECONDS/EVERY with 0 < SECONDS < EVERY "
+                            f"(e.g. 0.05/10), got {args.dropouts!r}")
     if args.bias or args.drift or dropout_s:
         changes["faults"] = SensorFaults(bias=args.bias, drift=args.drift, dropout_s=dropout_s,
                                          dropout_every_s=every_s)
@@ -124,6 +128,7 @@ def run(args: argparse.Namespace) -> int:
     sc = replace(sc, **changes, **_world_changes(args))
     load_model(sc.vehicle).load_parameters(sc.params)  # a bad --params fails before any output
     road = _road(args.road, sc) if args.road else None
+    _check_before_work(sc, args, road is None)
     logger = _logger_map(sc)  # a bad sensor file fails before any output, too
     if logger is not None and logger.lat_column and not args.gps:  # type: ignore[attr-defined]
         raise SpecError("the sensor file maps [position] columns: give the drive a GPS track "
@@ -147,6 +152,34 @@ def run(args: argparse.Namespace) -> int:
         save_measurement(args.out, meas, force=args.force)
     log.info("wrote %s (%d samples, channels %s)", args.out, len(meas), ", ".join(meas.channels))
     return 0
+
+
+def _check_before_work(sc: Scenario, args: argparse.Namespace, random_road: bool) -> None:
+    """Refuse a bad option before the progress line (the simulation would, after it).
+
+    --speed, --length, --rate, --noise, --bias and --drift are in range already
+    (:data:`modelgen.cli._contract.BOUNDS`, before dispatch).
+    """
+    from modelgen.metrics.iso8608 import iso8608_gd0
+    from modelgen.model.vehicle import load_model
+    from modelgen.world.scenarios import truth_parameters
+    from modelgen.world.sensors import sensor_suite
+
+    model = load_model(sc.vehicle)
+    sensor_suite(model, sc.sensors)
+    truth_parameters(sc, model)  # --truth-params, --perturb
+    if sc.speed_profile is None:
+        step_m = sc.speed_kmh / 3.6 / sc.rate_hz
+        if round(sc.length_m / step_m) < 1:  # the drive would be one sample
+            raise SpecError(f"--length {sc.length_m:g} m gives one sample at "
+                            f"{sc.speed_kmh:g} km/h and {sc.rate_hz:g} Hz; valid: more than "
+                            f"{step_m / 2:.3g} m (half a sample step)")
+    if random_road:
+        iso8608_gd0(sc.road_class)
+    if args.gps:
+        from modelgen.world.gps import parse_start
+
+        parse_start(args.gps)
 
 
 def _logger_map(sc: object) -> object:
