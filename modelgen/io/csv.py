@@ -28,6 +28,7 @@ several times faster than NumPy's text routines). Rows Arrow refuses go through
 from __future__ import annotations
 
 import io
+import logging
 import os
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -40,6 +41,8 @@ import pyarrow.csv as pa_csv
 
 from modelgen.errors import DataError, SpecError
 from modelgen.io.atomic import atomic_open
+
+log = logging.getLogger("modelgen")
 
 __all__ = [
     "FORMAT_TAG", "TIME_COLUMN", "UNIT_SUFFIXES", "Table", "csv_header", "iter_measurement_csv",
@@ -210,10 +213,23 @@ def read_measurement_csv(path: str | os.PathLike[str]) -> Table:
     where = f"{path}: "
     text = io.StringIO(_text(path, where))
     metadata, names, i = _read_header(text, where)
-    rows = text.read().rstrip()  # trailing blank lines end the file
+    rows = text.read()
+    if rows and rows[-1] not in "\r\n":  # the writer ends every row: the last one is cut off
+        cut = rows.rfind("\n")
+        _truncated(where, metadata, i + 2 + rows.count("\n"))
+        rows = rows[:max(cut, 0)]
+    rows = rows.rstrip()  # trailing blank lines end the file
     if not rows:
         raise DataError(f"{where}no data rows after the header (line {i + 1})")
     return _table(rows, names, i + 2, where, metadata, str(path))
+
+
+def _truncated(where: str, metadata: dict[str, str], line: int) -> None:
+    """Drop a last line without a line end (a file cut off mid-line: its last number may be
+    cut short, so it cannot be trusted), say so once and record it as ``truncated_line``."""
+    log.warning("warning: %sline %d has no line end: the file is cut off mid-line (truncated); "
+                "dropped that line", where, line)
+    metadata["truncated_line"] = str(line)
 
 
 def _text(path: str | os.PathLike[str], where: str) -> str:
@@ -341,6 +357,10 @@ def _chunks(path: str | os.PathLike[str], chunk_rows: int, where: str) -> Iterat
         while True:
             rows = list(islice(fh, chunk_rows))
             full = len(rows) == chunk_rows
+            if rows and rows[-1][-1] not in "\r\n":  # only the file's last line can lack one
+                _truncated(where, metadata, first + len(rows) - 1)
+                rows.pop()
+                full = False
             if not full:
                 while rows and not rows[-1].strip():  # trailing blank lines end the file
                     rows.pop()
