@@ -1,0 +1,141 @@
+"""Logger files as they come (issue 30's goals), on the corpus of ``tests/logger_corpus.py``.
+
+Each logger file is estimated by ``modelgen estimate FILE --sensors FILE.toml`` with no renaming,
+by akf-rts and by the best observer for its sensors (sta-implicit: on the clean base drive 0.160
+mm against hosm-implicit's 0.643 mm, akf-rts 0.130 mm), and scored against the true road of the
+same drive's clean modelgen-format file: the band-passed (0.5-50 m) RMS error may be at most
+:data:`RATIO` times the clean file's with the same estimator, and the correlation at most
+:data:`CORR_LOSS` below the clean file's. The reference is the simulator's truth; the clean
+file's error is the bar, since a logger's layout (units, clock, rates, filters, mounting) is to
+cost no accuracy beyond what it destroys. A file that may be refused (the truncated last line)
+must then be refused in one line naming the fix, exit 1, nothing written at ``--out``. ``batch``
+must write every corpus file's estimate byte for byte as ``estimate`` does.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from modelgen.cli import main
+
+sys.path.insert(0, str(Path(__file__).parent))
+import logger_corpus as lc  # noqa: E402
+
+RATIO = 1.2  #: the goal: within 1.2x the clean file's band-passed error
+#: Correlation may drop by at most this below the clean file's (0.999+ on these drives: a loss
+#: of 0.005 is a visibly wrong stretch, e.g. a 1 s gap filled with zeros).
+CORR_LOSS = 0.005
+
+
+@pytest.fixture(scope="session")
+def corpus(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("logger-corpus")
+    return {f.kind: f for f in lc.generate(folder)}
+
+
+@pytest.fixture(scope="session")
+def clean_scores(corpus, tmp_path_factory):
+    """(drive, estimator) -> Accuracy of the clean file's estimate, computed on first use."""
+    folder = tmp_path_factory.mktemp("clean-estimates")
+    cache = {}
+
+    def get(f, estimator):
+        key = (f.drive, estimator)
+        if key not in cache:
+            out = folder / f"{f.drive}-{estimator}.csv"
+            assert main(lc.estimate_args(f.clean, estimator, out)) == 0
+            cache[key] = lc.score(out, f.clean)
+        return cache[key]
+
+    return get
+
+
+def _estimate(f, estimator, out, capsys):
+    capsys.readouterr()
+    code = main(lc.estimate_args(f.path, estimator, out, f.sensors))
+    return code, capsys.readouterr().err
+
+
+def test_corpus_has_the_kinds_the_issue_names(corpus):
+    assert len(corpus) >= 12
+    for kind in ("units", "time-ms", "time-us", "time-iso", "rounded", "jittered", "speed-10hz",
+                 "gps", "tilted", "ac-coupled", "elliptic", "gaps", "standstill", "truncated",
+                 "mdf4"):
+        assert Path(corpus[kind].path).is_file() and Path(corpus[kind].sensors).is_file()
+
+
+def test_corpus_files_carry_what_they_claim(corpus):
+    """The generator's own check: the files hold the units and clocks they are said to."""
+    import numpy as np
+
+    from modelgen.io.csv import read_measurement_csv
+
+    clean = read_measurement_csv(corpus["units"].clean)
+    lines = Path(corpus["units"].path).read_text().splitlines()
+    assert lines[0] == "Time [s],AccZ Body [g],Defl [mm],VehSpd [km/h]"
+    row = lines[1001].split(",")
+    k = 1000
+    assert float(row[1]) * lc.G == pytest.approx(clean.columns[lc.ACC][k], rel=1e-8, abs=1e-9)
+    assert float(row[2]) / 1e3 == pytest.approx(clean.columns[lc.DEFL][k], rel=1e-8, abs=1e-12)
+    assert float(row[3]) / 3.6 == pytest.approx(clean.columns["speed_mps"][k], rel=1e-9)
+    rounded = np.loadtxt(corpus["rounded"].path, delimiter=",", skiprows=1, usecols=0)
+    assert set(np.round(np.diff(rounded[:100]), 6)) == {0.000605, 0.000606}
+    # the tilted unit's reading, rotated back, is gravity plus the vertical channel
+    tilted = np.loadtxt(corpus["tilted"].path, delimiter=",", skiprows=1, usecols=(1, 2, 3))
+    vehicle = tilted * lc.G @ lc.tilt_rotation().T
+    braking = read_measurement_csv(corpus["tilted"].clean).columns[lc.ACC]
+    np.testing.assert_allclose(vehicle[:, 2] - lc.G, braking, atol=1e-7)
+    assert Path(corpus["truncated"].path).read_bytes()[-1:] != b"\n"
+
+
+@pytest.mark.parametrize("estimator", lc.ESTIMATORS)
+@pytest.mark.parametrize("kind", list(lc.KINDS))
+def test_logger_file_estimates_like_its_clean_file(corpus, clean_scores, kind, estimator,
+                                                    tmp_path, capsys):
+    f = corpus[kind]
+    out = tmp_path / "est.csv"
+    code, err = _estimate(f, estimator, out, capsys)
+    if code != 0 and f.expect == "estimate-or-refuse":
+        lines = err.strip().splitlines()
+        assert code == 1 and len(lines) == 1, err
+        assert f.refusal in lines[0] and Path(f.path).name in lines[0], lines[0]
+        assert not out.exists()
+        return
+    assert code == 0, f"{kind}: {err.strip()}"
+    ref = clean_scores(f, estimator)
+    got = lc.score(out, f.clean)
+    assert got.rms_mm <= RATIO * ref.rms_mm, (kind, estimator, got.rms_mm, ref.rms_mm)
+    assert got.corr >= ref.corr - CORR_LOSS, (kind, estimator, got.corr, ref.corr)
+
+
+@pytest.mark.parametrize("kind", list(lc.KINDS))
+def test_batch_writes_what_estimate_writes(corpus, kind, tmp_path, capsys):
+    f = corpus[kind]
+    one = tmp_path / "one.csv"
+    code, err = _estimate(f, "sta", one, capsys)
+    batch = ["batch", f.path, "--sensors", f.sensors, "--vehicle", lc.VEHICLE, "--params",
+             lc.PARAMS, "--estimator", "sta", "--out", str(tmp_path / "batch"), "--quiet"]
+    if code != 0:
+        assert main(batch) == 1  # a failed drive: the batch says so
+        return
+    main(batch)
+    written = list((tmp_path / "batch" / "estimates").glob(f"{Path(f.path).stem}-*.csv"))
+    assert len(written) == 1, capsys.readouterr().err
+    assert written[0].read_bytes() == one.read_bytes()
+
+
+def test_a_sensor_file_naming_an_absent_column_is_refused(corpus, tmp_path, capsys):
+    """The contract of bad input: one line naming the column and the file's columns, exit 1,
+    nothing written."""
+    f = corpus["units"]
+    bad = tmp_path / "bad.toml"
+    bad.write_text(Path(f.sensors).read_text().replace('"AccZ Body [g]"', '"AccZ FL"'))
+    out = tmp_path / "est.csv"
+    capsys.readouterr()
+    assert main(lc.estimate_args(f.path, "sta", out, bad)) == 1
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "AccZ FL" in lines[0] and "AccZ Body [g]" in lines[0], lines
+    assert not out.exists()
