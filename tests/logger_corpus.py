@@ -601,7 +601,9 @@ def table(files: Sequence[CorpusFile], folder: Path) -> list[dict[str, Any]]:
             key = (f.clean, est)
             if key not in clean_rms:
                 out = folder / f"est-clean-{f.drive}-{est}.csv"
-                main(estimate_args(f.clean, est, out))
+                with contextlib.redirect_stderr(io.StringIO()), \
+                        contextlib.redirect_stdout(io.StringIO()):
+                    main(estimate_args(f.clean, est, out))
                 clean_rms[key] = score(out, f.clean)
             out = folder / f"est-{f.kind}-{est}.csv"
             err = io.StringIO()
