@@ -258,7 +258,8 @@ def read_logger_file(path: str | os.PathLike[str], lmap: LoggerMap,
     record["rate_hz"] = tb.record["rate_hz"]
     if tb.record["resampled"]:
         record["resampling"] = tb.record["resampled"]
-    speed, distance, record["speed_source"], extra = _travel(tb, lmap, speed_kmh, where)
+    speed, distance, record["speed_source"], extra = _travel(tb, lmap, speed_kmh, where,
+                                                             series)
     record.update(extra)
     channels: dict[str, np.ndarray] = {}
     gravity_removed: list[str] = []
@@ -329,8 +330,8 @@ def _three_axis(tb: Any, ch: ChannelMap, speed: np.ndarray, where: str
     return np.asarray(vertical, dtype=np.float64), dict(info)
 
 
-def _travel(tb: Any, lmap: LoggerMap, speed_kmh: float | None, where: str
-            ) -> tuple[np.ndarray, np.ndarray, str, dict[str, Any]]:
+def _travel(tb: Any, lmap: LoggerMap, speed_kmh: float | None, where: str,
+            series: Any = None) -> tuple[np.ndarray, np.ndarray, str, dict[str, Any]]:
     """Speed (N,) m/s, distance (N,) m, the source and what the source records."""
     from modelgen.world.measurement_files import _distance
 
@@ -353,7 +354,7 @@ def _travel(tb: Any, lmap: LoggerMap, speed_kmh: float | None, where: str
     if lmap.lat_column:
         from modelgen.world.gps_speed import speed_from_positions
 
-        lat, lon = (_fixes(tb, c) for c in (lmap.lat_column, lmap.lon_column))
+        lat, lon = (_fixes(tb, c, series) for c in (lmap.lat_column, lmap.lon_column))
         v, d, info = speed_from_positions(t, lat, lon)
         return np.asarray(v, dtype=np.float64), np.asarray(d, dtype=np.float64), "gps", \
             {"gps": dict(info)}
@@ -362,9 +363,21 @@ def _travel(tb: Any, lmap: LoggerMap, speed_kmh: float | None, where: str
                     "state a constant speed (--speed KMH)")
 
 
-def _fixes(tb: Any, column: str) -> np.ndarray:
-    """A position column on the base (degrees; linearly interpolated between its fixes)."""
-    return np.asarray(tb.values[column], dtype=np.float64)
+def _fixes(tb: Any, column: str, series: Any = None) -> np.ndarray:
+    """A position column on the base (degrees): each fix at its nearest sample, NaN between
+    (the GPS smoothing measures the fixes' noise and rate from the fixes themselves; positions
+    interpolated onto the base first would look like noise-free fixes at the base's rate)."""
+    if series is None or column not in series:
+        return np.asarray(tb.values[column], dtype=np.float64)
+    t, x = series[column]
+    keep = np.isfinite(x)
+    t, x = np.asarray(t, dtype=np.float64)[keep], np.asarray(x, dtype=np.float64)[keep]
+    dt = float(tb.time[1] - tb.time[0])
+    k = np.rint((t - tb.time[0]) / dt).astype(np.int64)
+    inside = (k >= 0) & (k < tb.time.size)
+    out = np.full(tb.time.size, np.nan)
+    out[k[inside]] = x[inside]
+    return out
 
 
 def _finite_speed(v: np.ndarray, column: str, where: str) -> np.ndarray:
