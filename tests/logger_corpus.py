@@ -65,6 +65,10 @@ class CorpusFile:
         A word the refusal must contain (the fix it names), if it may be refused.
     notes : dict
         What was done to the drive (filters, rotation, gaps, ...), in SI units.
+    axis : str
+        How the estimate is lined up with the truth (:func:`score`): ``"distance"`` (its own
+        ``distance_m``), or ``"time"`` for a distance known only to the GPS's precision (its
+        road misplaced by the distance's error is no fault of the estimator: checked apart).
     """
 
     kind: str
@@ -76,6 +80,7 @@ class CorpusFile:
     expect: str = "estimate"
     refusal: str = ""
     notes: dict[str, Any] = field(default_factory=dict)
+    axis: str = "distance"
 
 
 # ---------------------------------------------------------------------------------- the drives
@@ -533,7 +538,8 @@ def generate(folder: str | Path, kinds: Sequence[str] | None = None) -> list[Cor
             save_measurement(folder / f"clean-{drive}.csv", drives[drive], force=True)
         path, toml, notes = maker(drives[drive], folder)
         files.append(CorpusFile(kind, str(path), str(toml), str(folder / f"clean-{drive}.csv"),
-                                drive, description, expect, refusal, notes))
+                                drive, description, expect, refusal, notes,
+                                "time" if kind == "gps" else "distance"))
     (folder / "manifest.json").write_text(
         json.dumps([asdict(f) for f in files], indent=1), encoding="utf-8")
     return files
@@ -541,14 +547,31 @@ def generate(folder: str | Path, kinds: Sequence[str] | None = None) -> list[Cor
 
 # ---------------------------------------------------------------------------------- scoring
 
-def score(estimate_csv: str | Path, clean_csv: str | Path) -> Any:
+def _invalid_rows(table: Any) -> np.ndarray:
+    """(N,) bool: the rows an estimate file's ``# gaps`` header marks not valid."""
+    from modelgen.io.metadata import decode_metadata
+
+    gaps = decode_metadata(table.metadata).get("gaps") or {}
+    bad = np.zeros(table.time.size, bool)
+    for a, b in gaps.get("invalid_runs", []):
+        bad[int(a):int(b)] = True
+    return bad
+
+
+def score(estimate_csv: str | Path, clean_csv: str | Path, axis: str = "distance") -> Any:
     """The band-passed (0.5-50 m) accuracy of an estimate file against a clean file's true road.
 
-    Both are put on one regular grid of the front axle's distance (the clean drive's distance per
-    sample, a standstill's repeated distances dropped), the estimate by linear interpolation of
-    its ``road_<input>_m`` over its own ``distance_m``, so that an estimate on another time base
-    (resampled, standstill cut out, another clock) is scored on the same road; then
-    :func:`modelgen.analysis.evaluation.accuracy` at the constant mean speed.
+    ``axis="distance"``: both are put on one regular grid of the front axle's distance (the
+    clean drive's distance per sample, a standstill's repeated distances dropped), the estimate
+    by linear interpolation of its ``road_<input>_m`` over its own ``distance_m``, so that an
+    estimate on another time base (resampled, standstill cut out, another clock) is scored on
+    the same road, and where its distance is wrong (GPS) the misplaced road counts as error.
+    ``axis="time"``: sample by sample (the estimate's ``time_s`` from its start against the
+    clean drive's time), what the estimator made of the signals whatever the distance. Over rows
+    the estimate's header marks not valid (a gap and its settling, ``# gaps: invalid_runs``) the
+    error is bridged linearly between its values at their ends: what is stated missing is not
+    a wrong number, what is next to it is. Then
+    :func:`modelgen.analysis.evaluation.accuracy` at the clean drive's mean moving speed.
     """
     from types import SimpleNamespace
 
@@ -557,19 +580,34 @@ def score(estimate_csv: str | Path, clean_csv: str | Path) -> Any:
     from modelgen.world.measurement_files import load_measurement, true_road
 
     clean = load_measurement(clean_csv)
-    truth = true_road(clean_csv, ("wheel",))
+    truth = true_road(clean_csv, ("wheel",))[:, 0]
     table = read_measurement_csv(estimate_csv)
-    x_est, u_est = table.columns["distance_m"], table.columns["road_wheel_m"]
+    u_est, invalid = table.columns["road_wheel_m"], _invalid_rows(table)
     moving = np.concatenate([[True], np.diff(clean.distance) > 0])
-    x_true, u_true = clean.distance[moving], truth[moving, 0]
+    v = float(np.mean(clean.speed[moving]))
+    if axis == "distance":
+        x_est, x_true = table.columns["distance_m"], clean.distance
+    elif axis == "time":
+        x_est, x_true = (table.time - table.time[0]) * v, (clean.time - clean.time[0]) * v
+    else:
+        raise ValueError(f"axis must be 'distance' or 'time', got {axis!r}")
     keep = np.concatenate([[True], np.diff(x_est) > 0])
+    x_true, u_true = x_true[moving], truth[moving]
     step = float(np.mean(clean.speed) * clean.dt)
     grid = np.arange(0.0, min(x_true[-1], x_est[keep][-1]), step)
-    v = float(np.mean(clean.speed[moving]))
-    meas = SimpleNamespace(time=grid / v, speed=np.full(grid.size, v), metadata={})
     est = np.interp(grid, x_est[keep], u_est[keep])
-    return accuracy(est[:, None], meas, truth_u=np.interp(grid, x_true, u_true)[:, None],
-                    wheels=vehicle_wheels(clean), plates=[])
+    ref = np.interp(grid, x_true, u_true)
+    rows = np.flatnonzero(keep)
+    nearest = rows[np.clip(np.searchsorted(x_est[keep], grid), 0, rows.size - 1)]
+    bad = invalid[nearest]
+    if bad.any() and not bad.all():
+        # the error across a stated gap: bridged linearly from its ends (no step, whatever
+        # level the estimate restarts at)
+        err, k = est - ref, np.arange(grid.size)
+        est = ref + np.where(bad, np.interp(k, k[~bad], err[~bad]), err)
+    meas = SimpleNamespace(time=grid / v, speed=np.full(grid.size, v), metadata={})
+    return accuracy(est[:, None], meas, truth_u=ref[:, None], wheels=vehicle_wheels(clean),
+                    plates=[])
 
 
 def estimate_args(file: str | Path, estimator: str, out: str | Path,
@@ -616,9 +654,11 @@ def table(files: Sequence[CorpusFile], folder: Path) -> list[dict[str, Any]]:
             if code:
                 row["refused"] = err.getvalue().strip().splitlines()[-1:] or ["(no message)"]
             else:
-                acc = score(out, f.clean)
+                acc = score(out, f.clean, f.axis)
                 row.update(logger_mm=acc.rms_mm, ratio=acc.rms_mm / clean_rms[key].rms_mm,
-                           corr=acc.corr)
+                           corr=acc.corr, axis=f.axis)
+                if f.axis != "distance":
+                    row["on_distance_mm"] = score(out, f.clean).rms_mm
             rows.append(row)
     return rows
 
@@ -631,8 +671,11 @@ def print_table(rows: Sequence[dict[str, Any]], stream: Any = sys.stdout) -> Non
             print(f"{r['kind']:<12} {r['estimator']:<9} {r['clean_mm']:9.3f}  refused: "
                   f"{r['refused'][0]}", file=stream)
         else:
+            extra = (f"  (on its own distance: {r['on_distance_mm']:.3f} mm)"
+                     if "on_distance_mm" in r else "")
             print(f"{r['kind']:<12} {r['estimator']:<9} {r['clean_mm']:9.3f} "
-                  f"{r['logger_mm']:10.3f} {r['ratio']:6.2f} {r['corr']:6.3f}", file=stream)
+                  f"{r['logger_mm']:10.3f} {r['ratio']:6.2f} {r['corr']:6.3f}{extra}",
+                  file=stream)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

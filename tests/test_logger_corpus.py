@@ -106,7 +106,7 @@ def test_logger_file_estimates_like_its_clean_file(corpus, clean_scores, kind, e
         return
     assert code == 0, f"{kind}: {err.strip()}"
     ref = clean_scores(f, estimator)
-    got = lc.score(out, f.clean)
+    got = lc.score(out, f.clean, f.axis)
     assert got.rms_mm <= RATIO * ref.rms_mm, (kind, estimator, got.rms_mm, ref.rms_mm)
     assert got.corr >= ref.corr - CORR_LOSS, (kind, estimator, got.corr, ref.corr)
 
@@ -125,6 +125,26 @@ def test_batch_writes_what_estimate_writes(corpus, kind, tmp_path, capsys):
     written = list((tmp_path / "batch" / "estimates").glob(f"{Path(f.path).stem}-*.csv"))
     assert len(written) == 1, capsys.readouterr().err
     assert written[0].read_bytes() == one.read_bytes()
+
+
+def test_gps_distance_within_the_fixes_noise(corpus, tmp_path, capsys):
+    """GPS-only speed: the distance from the 5 Hz fixes (0.1 m noise per axis) stays within
+    twice the fixes' noise of the true distance, the speed within 2 % at every sample (the
+    smoothing's residual; the road's 0.5 m waves are placed to that precision: scored by time
+    in the test above, by distance in the table)."""
+    import numpy as np
+
+    from modelgen.io.csv import read_measurement_csv
+
+    f = corpus["gps"]
+    out = tmp_path / "est.csv"
+    code, err = _estimate(f, "sta", out, capsys)
+    assert code == 0, err
+    est, clean = read_measurement_csv(out), read_measurement_csv(f.clean)
+    error = est.columns["distance_m"] - clean.columns["distance_m"]
+    assert np.max(np.abs(error)) <= 2 * lc.GPS_SIGMA_M, np.max(np.abs(error))
+    speed = np.gradient(est.columns["distance_m"], est.time)
+    assert np.max(np.abs(speed / clean.columns["speed_mps"] - 1)) <= 0.02
 
 
 def test_a_sensor_file_naming_an_absent_column_is_refused(corpus, tmp_path, capsys):
