@@ -159,3 +159,14 @@ def test_a_sensor_file_naming_an_absent_column_is_refused(corpus, tmp_path, caps
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "AccZ FL" in lines[0] and "AccZ Body [g]" in lines[0], lines
     assert not out.exists()
+
+
+def test_a_logger_mdf4_without_its_sensor_file_is_refused(corpus, tmp_path, capsys):
+    """An MDF4 file whose channels carry no unit suffix, read without its sensor file: one line
+    naming its channels and --sensors (was an IndexError traceback from the MDF reader)."""
+    out = tmp_path / "est.csv"
+    capsys.readouterr()
+    assert main(lc.estimate_args(corpus["mdf4"].path, "sta", out)) == 1
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "AccZ, Defl, VehSpd" in lines[0] and "--sensors" in lines[0]
+    assert not out.exists()

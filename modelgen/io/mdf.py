@@ -242,6 +242,12 @@ def read_measurement_mdf(path: str | os.PathLike[str], *,
                     continue
                 if entries and name != TIME_COLUMN:
                     wanted[name] = (name, 1.0, 0.0)
+        if not wanted:
+            # a logger's channels (AccZ in g, ...): without a mapping nothing is read, and an
+            # empty read must not reach the time base below (an IndexError, not a message)
+            raise DataError(f"{where}no channel has a known unit suffix (e.g. _m, _mps2); "
+                            f"channels: {', '.join(sorted(n for n, e in places.items() if e))}; "
+                            "map them with a sensor file (--sensors)")
         series = {}
         for target, (source, factor, offset) in wanted.items():
             entries = places.get(source, [])
