@@ -503,3 +503,51 @@ def test_a_tilted_three_axis_unit_gives_the_vertical(tmp_path):
     info = back.metadata["recording"]["three_axis"]["acc_body_wheel_mps2"]
     tilt = np.degrees(np.arccos(R[2, 2]))
     assert abs(info["tilt_deg"] - tilt) < 0.5
+
+
+def test_a_standstill_is_cut_out_not_fatal(tmp_path):
+    """A 10 Hz speed that stops for 3 s: those samples become gaps in the channel (recorded),
+    the rest of the channel is as written."""
+    t = np.arange(6000) * 2e-3
+    v = np.where((t > 4.0) & (t < 7.0), 0.0, 10.0)
+    speed = [repr(float(x)) if k % 50 == 0 else "" for k, x in enumerate(v)]
+    acc = np.sin(5 * t)
+    data, toml = _qc_file(tmp_path, [repr(float(x)) for x in t], acc, speed=speed)
+    meas = load_recording(data, vehicle="quarter_car", sensors=toml)
+    (stop,) = meas.metadata["recording"]["standstill"]["intervals"]
+    x = meas.channels["acc_body_wheel_mps2"]
+    assert 3.8 < stop["start_s"] < 4.2 and 6.8 < stop["end_s"] < 7.2
+    cut = np.isnan(x)
+    np.testing.assert_array_equal(np.flatnonzero(cut), np.arange(stop["first"], stop["end"]))
+    np.testing.assert_array_equal(x[~cut], acc[~cut])
+
+
+def test_a_modelgen_file_with_rounded_stamps_is_accepted(tmp_path):
+    """The modelgen format with microsecond-rounded time_s (refused by the strict reader):
+    read through the default mapping onto the least-squares grid, channels as written."""
+    from modelgen.io.csv import write_measurement_csv
+    from modelgen.world.measurement_files import load_measurement
+
+    k = np.arange(2000)
+    t = np.round(k / 1652.0, 6)
+    acc = np.cos(2 * np.pi * 4.0 * k / 1652.0)
+    path = write_measurement_csv(tmp_path / "m.csv", t, {
+        "acc_body_wheel_mps2": acc, "speed_mps": np.full(k.size, 10.0)},
+        {"vehicle": "quarter_car"})
+    with pytest.raises(DataError, match="not uniformly sampled"):
+        load_measurement(path)
+    meas = load_recording(path)
+    assert meas.vehicle == "quarter_car" and abs(meas.dt * 1652.0 - 1.0) < 1e-9
+    np.testing.assert_array_equal(meas.channels["acc_body_wheel_mps2"], acc)
+    np.testing.assert_allclose(meas.distance, 10.0 * (meas.time - meas.time[0]), rtol=1e-12)
+    assert meas.metadata["recording"]["time"]["uniform"]
+
+
+def test_simulate_refuses_position_columns_without_a_gps_track(tmp_path, capsys, caplog):
+    toml = _write(tmp_path / "g.toml", '[position]\nlat = "Lat"\nlon = "Lon"\n' + QC_CHANNEL)
+    with caplog.at_level(logging.INFO, logger="modelgen"):
+        code = main(["simulate", "--vehicle", "quarter_car", "--length", "50", "--sensors",
+                     str(toml), "--out", str(tmp_path / "g.csv")])
+    err = capsys.readouterr().err.strip()
+    assert code == 1 and "--gps" in err and "\n" not in err
+    assert not caplog.records and not (tmp_path / "g.csv").exists()  # no progress line first
