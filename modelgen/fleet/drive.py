@@ -57,7 +57,8 @@ def _process(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveRe
     from modelgen.estimation.baselines import BASELINES
 
     streamable = path.suffix.lower() == ".csv" and config.estimator not in BASELINES \
-        and not config.self_identify  # the fit needs the whole drive
+        and not config.self_identify \
+        and not _logger_mapped(path, config)  # the fit, a logger's mapping: the whole drive
     if streamable:
         first = _first_piece(path, config)
         if first is not None:
@@ -65,14 +66,31 @@ def _process(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveRe
     return _whole(path, digest, config, out)
 
 
-def _setup(meas: Any, where: str, config: BatchConfig) -> tuple[Any, Any, Any]:
-    """The measurement described, its vehicle and parameters (as ``estimate`` resolves them)."""
+def _logger_mapped(path: Path, config: BatchConfig) -> bool:
+    """Whether ``--sensors`` maps a logger's own file (its columns, units, clock): such a
+    drive is read whole through :func:`~modelgen.world.recording.load_recording`, as
+    ``estimate`` reads it."""
+    if not config.sensors:
+        return False
+    from modelgen.world.recording import _model
+    from modelgen.world.sensors import is_sensor_file, sensor_suite
+
+    if not is_sensor_file(config.sensors):
+        return False
+    suite = sensor_suite(_model(path, config.vehicle), config.sensors)
+    return suite.logger is not None and bool(suite.logger.explicit)
+
+
+def _setup(meas: Any, where: str, config: BatchConfig, described: bool = False
+           ) -> tuple[Any, Any, Any]:
+    """The measurement described (unless ``described``: read through its sensor file
+    already), its vehicle and parameters (as ``estimate`` resolves them)."""
     from modelgen.estimation.inputs import recorded_parameters, recorded_vehicle
     from modelgen.world.sensors import describe_channels
 
     model = recorded_vehicle(meas.metadata, where, config.vehicle)
     meas.vehicle = model.name
-    if config.sensors:
+    if config.sensors and not described:
         meas = describe_channels(meas, model, config.sensors, where)
     params = recorded_parameters(meas.metadata, model, where, config.params)
     return meas, model, params
@@ -163,14 +181,21 @@ def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResu
     from modelgen.world.measurement_files import load_measurement
 
     where = str(path)
-    meas = load_measurement(path, config.vehicle, speed_kmh=config.speed_kmh)
+    mapped = _logger_mapped(path, config)
+    if mapped:  # read as `estimate` reads it: the sensor file maps the logger's layout
+        from modelgen.world.recording import load_recording
+
+        meas = load_recording(path, vehicle=config.vehicle, sensors=config.sensors,
+                              speed_kmh=config.speed_kmh)
+    else:
+        meas = load_measurement(path, config.vehicle, speed_kmh=config.speed_kmh)
     if len(meas) > MAX_WHOLE_SAMPLES:
         raise DataError(f"{where}: {len(meas)} samples; a drive that cannot be streamed (MDF4, "
                         f"a baseline, zero-phase preprocessing) is loaded whole, which needs "
                         f"about {len(meas) * 600 / 1e9:.1f} GB; the limit is "
                         f"{MAX_WHOLE_SAMPLES} samples: split the file or use a CSV with direct "
                         "channels")
-    meas, model, params = _setup(meas, where, config)
+    meas, model, params = _setup(meas, where, config, described=mapped)
     identified = None
     if config.self_identify:
         from modelgen.identification.self_identify import self_identified
@@ -190,6 +215,8 @@ def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResu
         raise DataError(f"{where}: {exc}") from None
     if identified is not None:
         est.metadata["self_identified"] = identified
+    if "recording" in meas.metadata:  # how a logger's file was read, as `estimate` records it
+        est.metadata["recording"] = meas.metadata["recording"]
     save_estimate(out, est, model.coordinate_units, force=True, coordinates=model.coordinates)
     keep = _Accumulator(model, params, len(meas), config.segment_m)
     kept = np.flatnonzero(profile_rows(est.distance, getattr(est, "valid", None)))
