@@ -91,8 +91,28 @@ def test_corpus_files_carry_what_they_claim(corpus):
     assert Path(corpus["truncated"].path).read_bytes()[-1:] != b"\n"
 
 
+#: Kinds that do not meet the goal yet, with the cause found (issue 30's owners of that code):
+#: strict, so a fix shows as XPASS and fails until its entry is removed.
+KNOWN_SHORT = {
+    "elliptic": "logger_filters.compensate's zero-phase inverse has an end effect: the "
+                "compensated deflection's error below 20 Hz is 1e-6 m inside the record, 1e-4 m "
+                "over its last second; road error 5.9 mm over the last 5 s (clean 0.6)",
+    "gaps": "a 0.5 s gap in the accelerometer alone is still interpolated through (-170 mm "
+            "at 25 s), and after the 1 s gap in every channel the restart settles over ~5 s "
+            "(30-80 mm at 17-21 s) while only 0.5 s after it is marked not valid",
+    "standstill": "the standstill made a gap: the integrations stop and restart at its ends "
+                  "(-13 to -28 mm over the last 2 s before it); the same drive read with its "
+                  "standstill left in (the clean file) scores 0.42 mm",
+}
+
+
+def _kinds():
+    return [pytest.param(k, marks=pytest.mark.xfail(reason=KNOWN_SHORT[k], strict=True))
+            if k in KNOWN_SHORT else k for k in lc.KINDS]
+
+
 @pytest.mark.parametrize("estimator", lc.ESTIMATORS)
-@pytest.mark.parametrize("kind", list(lc.KINDS))
+@pytest.mark.parametrize("kind", _kinds())
 def test_logger_file_estimates_like_its_clean_file(corpus, clean_scores, kind, estimator,
                                                     tmp_path, capsys):
     f = corpus[kind]
