@@ -125,6 +125,13 @@ def test_logger_file_estimates_like_its_clean_file(corpus, clean_scores, kind, e
         assert not out.exists()
         return
     assert code == 0, f"{kind}: {err.strip()}"
+    if kind == "truncated":  # accepted: the estimate says which line it dropped
+        from modelgen.io.csv import read_measurement_csv
+        from modelgen.io.metadata import decode_metadata
+
+        recording = decode_metadata(read_measurement_csv(out).metadata)["recording"]
+        lines = Path(f.path).read_text().count("\n") + 1
+        assert recording.get("truncated_line") == lines, recording
     ref = clean_scores(f, estimator)
     got = lc.score(out, f.clean, f.axis)
     assert got.rms_mm <= RATIO * ref.rms_mm, (kind, estimator, got.rms_mm, ref.rms_mm)
