@@ -5,10 +5,14 @@ A CSV drive run by an observer on channels that give y directly is streamed: a f
 reads the speed (the gains are designed at the drive's mean speed, as ``estimate`` does), a
 second runs the observer piece by piece (:meth:`Observer.stream`) and writes the estimate file
 piece by piece (:func:`stream_estimate_csv`); in memory stay one piece and the per-sample
-arrays the summary needs (distance, road, wheel states, residual: 11 floats per sample for the
-full car). The estimate file is byte for byte ``modelgen estimate``'s. Other drives (MDF4,
-baselines, channels that need zero-phase preprocessing) are loaded whole, up to
-:data:`MAX_WHOLE_SAMPLES`.
+arrays the summary needs (distance, time, road per tyre in float64, validity: 49 bytes per
+sample for the full car; a 10-minute full-car drive at 1 kHz peaks at 333 MB RSS). The estimate
+file is byte for byte ``modelgen estimate``'s. Other drives are read through
+:func:`~modelgen.world.recording.load_recording` as ``estimate`` reads them and loaded whole,
+up to :data:`MAX_WHOLE_SAMPLES`: MDF4, logger files a sensor file maps, stamps to resample,
+baselines, channels that need zero-phase preprocessing, and drives with a gap in a channel the
+observer reads (``estimate`` interpolates across a gap and fills a wheel's road there from its
+track partner, which a piece cannot; the same 10-minute drive with one gap peaks at 1.6 GB).
 """
 
 from __future__ import annotations
@@ -57,8 +61,7 @@ def _process(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveRe
     from modelgen.estimation.baselines import BASELINES
 
     streamable = path.suffix.lower() == ".csv" and config.estimator not in BASELINES \
-        and not config.self_identify \
-        and not _logger_mapped(path, config)  # the fit, a logger's mapping: the whole drive
+        and not config.self_identify  # the fit needs the whole drive
     if streamable:
         first = _first_piece(path, config)
         if first is not None:
@@ -66,31 +69,14 @@ def _process(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveRe
     return _whole(path, digest, config, out)
 
 
-def _logger_mapped(path: Path, config: BatchConfig) -> bool:
-    """Whether ``--sensors`` maps a logger's own file (its columns, units, clock): such a
-    drive is read whole through :func:`~modelgen.world.recording.load_recording`, as
-    ``estimate`` reads it."""
-    if not config.sensors:
-        return False
-    from modelgen.world.recording import _model
-    from modelgen.world.sensors import is_sensor_file, sensor_suite
-
-    if not is_sensor_file(config.sensors):
-        return False
-    suite = sensor_suite(_model(path, config.vehicle), config.sensors)
-    return suite.logger is not None and bool(suite.logger.explicit)
-
-
-def _setup(meas: Any, where: str, config: BatchConfig, described: bool = False
-           ) -> tuple[Any, Any, Any]:
-    """The measurement described (unless ``described``: read through its sensor file
-    already), its vehicle and parameters (as ``estimate`` resolves them)."""
+def _setup(meas: Any, where: str, config: BatchConfig) -> tuple[Any, Any, Any]:
+    """The measurement described, its vehicle and parameters (as ``estimate`` resolves them)."""
     from modelgen.estimation.inputs import recorded_parameters, recorded_vehicle
     from modelgen.world.sensors import describe_channels
 
     model = recorded_vehicle(meas.metadata, where, config.vehicle)
     meas.vehicle = model.name
-    if config.sensors and not described:
+    if config.sensors:
         meas = describe_channels(meas, model, config.sensors, where)
     params = recorded_parameters(meas.metadata, model, where, config.params)
     return meas, model, params
@@ -118,13 +104,25 @@ def _first_piece(path: Path, config: BatchConfig) -> tuple[Any, tuple[str, ...]]
     where = str(path)
     try:
         piece = next(iter_measurement(path, config.vehicle, config.speed_kmh, 1000))
-    except DataError as exc:
-        if "load it whole" in str(exc):
-            return None
-        raise
+    except DataError:
+        # not a modelgen-format CSV read in pieces (MDF4, a logger's own layout, stamps to
+        # resample, a distance without speed) or a bad file: load_recording says which
+        return None
+    if config.sensors and _maps_a_logger(piece, where, config):
+        return None  # units, scales, a time base or speed of the sensor file: read whole
     piece, model, params = _setup(piece, where, config)
     plan = reconstruction(piece, model, params)
     return (piece, plan.channels) if plan.direct else None
+
+
+def _maps_a_logger(piece: Any, where: str, config: BatchConfig) -> bool:
+    """Whether the sensor file maps a logger's file (``load_recording`` reads it whole)."""
+    from modelgen.estimation.inputs import recorded_vehicle
+    from modelgen.world.sensors import sensor_suite
+
+    model = recorded_vehicle(piece.metadata, where, config.vehicle)
+    suite = sensor_suite(model, config.sensors)
+    return suite.logger is not None and bool(suite.logger.explicit)
 
 
 def _has_gaps(piece: Any, used: tuple[str, ...]) -> bool:
@@ -142,9 +140,14 @@ def _streamed(path: Path, digest: str, config: BatchConfig, out: Path, first: An
     where = str(path)
     rows = _chunk_rows(first, config)
     speeds, gaps = [], False
-    for piece in iter_measurement(path, config.vehicle, config.speed_kmh, rows):
-        speeds.append(piece.speed)
-        gaps = gaps or _has_gaps(piece, used)
+    try:
+        for piece in iter_measurement(path, config.vehicle, config.speed_kmh, rows):
+            speeds.append(piece.speed)
+            gaps = gaps or _has_gaps(piece, used)
+    except DataError as exc:
+        if "not uniformly sampled" not in str(exc):
+            raise
+        gaps = True  # jittered stamps further on: load_recording takes them or resamples
     if gaps:
         # ``estimate`` bridges a gap by interpolating across it and restarts after a long one,
         # both looking at the samples after it (and fills a wheel's road from its track
@@ -178,24 +181,21 @@ def _streamed(path: Path, digest: str, config: BatchConfig, out: Path, first: An
 def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResult:
     from modelgen.estimation.baselines import BASELINES, run_baseline
     from modelgen.estimation.estimate_files import save_estimate
-    from modelgen.world.measurement_files import load_measurement
+    from modelgen.estimation.inputs import recorded_parameters, recorded_vehicle
+    from modelgen.world.recording import load_recording
 
     where = str(path)
-    mapped = _logger_mapped(path, config)
-    if mapped:  # read as `estimate` reads it: the sensor file maps the logger's layout
-        from modelgen.world.recording import load_recording
-
-        meas = load_recording(path, vehicle=config.vehicle, sensors=config.sensors,
-                              speed_kmh=config.speed_kmh)
-    else:
-        meas = load_measurement(path, config.vehicle, speed_kmh=config.speed_kmh)
+    meas = load_recording(path, vehicle=config.vehicle, sensors=config.sensors,
+                          speed_kmh=config.speed_kmh)
     if len(meas) > MAX_WHOLE_SAMPLES:
         raise DataError(f"{where}: {len(meas)} samples; a drive that cannot be streamed (MDF4, "
                         f"a baseline, zero-phase preprocessing) is loaded whole, which needs "
                         f"about {len(meas) * 600 / 1e9:.1f} GB; the limit is "
                         f"{MAX_WHOLE_SAMPLES} samples: split the file or use a CSV with direct "
                         "channels")
-    meas, model, params = _setup(meas, where, config, described=mapped)
+    model = recorded_vehicle(meas.metadata, where, config.vehicle)  # as ``estimate`` does
+    meas.vehicle = model.name
+    params = recorded_parameters(meas.metadata, model, where, config.params)
     identified = None
     if config.self_identify:
         from modelgen.identification.self_identify import self_identified
@@ -215,7 +215,7 @@ def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResu
         raise DataError(f"{where}: {exc}") from None
     if identified is not None:
         est.metadata["self_identified"] = identified
-    if "recording" in meas.metadata:  # how a logger's file was read, as `estimate` records it
+    if "recording" in meas.metadata:  # how a logger's file was read, as ``estimate`` records
         est.metadata["recording"] = meas.metadata["recording"]
     save_estimate(out, est, model.coordinate_units, force=True, coordinates=model.coordinates)
     keep = _Accumulator(model, params, len(meas), config.segment_m)
