@@ -40,6 +40,10 @@ SENSORS = ('[[channel]]\nname = "acc_body_wheel_mps2"\nkind = "acceleration"\nat
 SPEED_KMH, LENGTH_M, RATE_HZ = 36.0, 400.0, 1000.0
 #: The tilted unit's mounting: intrinsic roll, pitch, yaw (deg) of its axes in the vehicle's.
 TILT_DEG = (8.0, -6.0, 25.0)
+#: The full car's sensors: a body accelerometer above each tyre and its deflection sensor.
+FULL_CAR_SENSORS = ('[[channel]]\nfor_each = "input"\nkind = "acceleration"\nat = "{input}"\n\n'
+                    '[[channel]]\nfor_each = "input"\nkind = "deflection"\nof = "{input}"\n')
+CORNERS = {"front_left": "FL", "front_right": "FR", "rear_left": "RL", "rear_right": "RR"}
 GPS_START = (48.8566, 2.3522, 30.0)  #: lat, lon (deg), heading (deg clockwise from north)
 GPS_RATE_HZ, GPS_SIGMA_M = 5.0, 0.1
 CAN_RATE_HZ = 10.0
@@ -69,6 +73,10 @@ class CorpusFile:
         How the estimate is lined up with the truth (:func:`score`): ``"distance"`` (its own
         ``distance_m``), or ``"time"`` for a distance known only to the GPS's precision (its
         road misplaced by the distance's error is no fault of the estimator: checked apart).
+    vehicle, params : str
+        What to tell ``estimate`` (a logger's file names no vehicle).
+    estimators : tuple of str
+        The estimators scored on it.
     """
 
     kind: str
@@ -81,6 +89,9 @@ class CorpusFile:
     refusal: str = ""
     notes: dict[str, Any] = field(default_factory=dict)
     axis: str = "distance"
+    vehicle: str = VEHICLE
+    params: str = PARAMS
+    estimators: tuple[str, ...] = ("akf-rts", "sta")
 
 
 # ---------------------------------------------------------------------------------- the drives
@@ -156,6 +167,11 @@ def simulate(name: str, folder: Path) -> Any:
         return scenario("quarter-car", seed=13, speed_profile=profile, **base).simulate()
     if name == "standstill":
         return _speed_drive(folder, 14, *_stop_speed(RATE_HZ))
+    if name == "full-car":  # four corners, 54 km/h at 500 Hz (the full car's estimates are slow)
+        path = folder / "full-car-sensors.toml"
+        path.write_text(FULL_CAR_SENSORS, encoding="utf-8")
+        return scenario("lcpc-plates", seed=15, sensors=path, speed_kmh=54.0, length_m=LENGTH_M,
+                        rate_hz=500.0, road_class="C", obstacles=()).simulate()
     raise ValueError(f"unknown corpus drive {name!r}")
 
 
@@ -489,6 +505,29 @@ def _mdf4(meas: Any, folder: Path) -> tuple[Path, Path, dict[str, Any]]:
                         "speed_rate_hz": CAN_RATE_HZ}
 
 
+def _full_car(meas: Any, folder: Path) -> tuple[Path, Path, dict[str, Any]]:
+    """Four corners in a logger's names (``AccZ FL [g]``, ``Susp FL [mm]``, ...), the columns
+    in the logger's order (not modelgen's), time as a ms counter, speed in km/h."""
+    sigma = meas.metadata["noise_sigma"]
+    header, cells, channels = ["Time [ms]"], [
+        (np.round(meas.time * 1e3).astype(np.int64)).astype(str)], []
+    for corner, short in CORNERS.items():
+        acc, defl = f"acc_body_{corner}_mps2", f"defl_{corner}_m"
+        header += [f"AccZ {short} [g]", f"Susp {short} [mm]"]
+        cells += [_text(meas.channels[acc] / G), _text(meas.channels[defl] * 1e3)]
+        channels += [{"name": acc, "kind": "acceleration", "at": corner,
+                      "column": f"AccZ {short} [g]", "unit": "g", "sigma": sigma[acc]},
+                     {"name": defl, "kind": "deflection", "of": corner,
+                      "column": f"Susp {short} [mm]", "unit": "mm", "sigma": sigma[defl]}]
+    header.append("VehSpd [km/h]")
+    cells.append(_text(meas.speed * 3.6))
+    path = write_csv(folder / "full-car.csv", header, cells)
+    toml = write_sensor_file(folder / "full-car.csv.toml", "logger full-car",
+                             {"time": {"column": "Time [ms]", "unit": "ms"},
+                              "speed": {"column": "VehSpd [km/h]", "unit": "km/h"}}, channels)
+    return path, toml, {"rate_hz": 500.0}
+
+
 Maker = Callable[[Any, Path], tuple[Path, Path, dict[str, Any]]]
 #: kind -> (drive, maker, description, expect, refusal word)
 KINDS: dict[str, tuple[str, Maker, str, str, str]] = {
@@ -518,7 +557,12 @@ KINDS: dict[str, tuple[str, Maker, str, str, str]] = {
                   "truncated"),
     "mdf4": ("base", _mdf4, "MDF4, two groups: 1 kHz analogue channels, 10 Hz CAN speed",
              "estimate", ""),
+    "full-car": ("full-car", _full_car, "a full car's four corners in logger names, time in ms",
+                 "estimate", ""),
 }
+#: Drives other than the quarter car's: (vehicle, parameter set, estimators scored). The full
+#: car is scored by akf-rts alone (its observers take about 8 s a run here).
+OTHER_VEHICLES = {"full-car": ("full_car", "passenger", ("akf-rts",))}
 
 
 def generate(folder: str | Path, kinds: Sequence[str] | None = None) -> list[CorpusFile]:
@@ -537,9 +581,12 @@ def generate(folder: str | Path, kinds: Sequence[str] | None = None) -> list[Cor
             drives[drive] = simulate(drive, folder)
             save_measurement(folder / f"clean-{drive}.csv", drives[drive], force=True)
         path, toml, notes = maker(drives[drive], folder)
+        vehicle, params, estimators = OTHER_VEHICLES.get(drive, (VEHICLE, PARAMS,
+                                                                 ("akf-rts", "sta")))
         files.append(CorpusFile(kind, str(path), str(toml), str(folder / f"clean-{drive}.csv"),
                                 drive, description, expect, refusal, notes,
-                                "time" if kind == "gps" else "distance"))
+                                "time" if kind == "gps" else "distance", vehicle, params,
+                                estimators))
     (folder / "manifest.json").write_text(
         json.dumps([asdict(f) for f in files], indent=1), encoding="utf-8")
     return files
@@ -580,9 +627,12 @@ def score(estimate_csv: str | Path, clean_csv: str | Path, axis: str = "distance
     from modelgen.world.measurement_files import load_measurement, true_road
 
     clean = load_measurement(clean_csv)
-    truth = true_road(clean_csv, ("wheel",))[:, 0]
+    wheels = vehicle_wheels(clean)
+    inputs = tuple(name for name, _, _ in wheels)
+    truth = true_road(clean_csv, inputs)
     table = read_measurement_csv(estimate_csv)
-    u_est, invalid = table.columns["road_wheel_m"], _invalid_rows(table)
+    u_est = np.column_stack([table.columns[f"road_{n}_m"] for n in inputs])
+    invalid = _invalid_rows(table)
     moving = np.concatenate([[True], np.diff(clean.distance) > 0])
     v = float(np.mean(clean.speed[moving]))
     if axis == "distance":
@@ -595,8 +645,8 @@ def score(estimate_csv: str | Path, clean_csv: str | Path, axis: str = "distance
     x_true, u_true = x_true[moving], truth[moving]
     step = float(np.mean(clean.speed) * clean.dt)
     grid = np.arange(0.0, min(x_true[-1], x_est[keep][-1]), step)
-    est = np.interp(grid, x_est[keep], u_est[keep])
-    ref = np.interp(grid, x_true, u_true)
+    est = np.column_stack([np.interp(grid, x_est[keep], u[keep]) for u in u_est.T])
+    ref = np.column_stack([np.interp(grid, x_true, u) for u in u_true.T])
     rows = np.flatnonzero(keep)
     nearest = rows[np.clip(np.searchsorted(x_est[keep], grid), 0, rows.size - 1)]
     bad = invalid[nearest]
@@ -604,28 +654,35 @@ def score(estimate_csv: str | Path, clean_csv: str | Path, axis: str = "distance
         # the error across a stated gap: bridged linearly from its ends (no step, whatever
         # level the estimate restarts at)
         err, k = est - ref, np.arange(grid.size)
-        est = ref + np.where(bad, np.interp(k, k[~bad], err[~bad]), err)
+        bridged = np.column_stack([np.interp(k, k[~bad], e[~bad]) for e in err.T])
+        est = ref + np.where(bad[:, None], bridged, err)
     meas = SimpleNamespace(time=grid / v, speed=np.full(grid.size, v), metadata={})
-    return accuracy(est[:, None], meas, truth_u=ref[:, None], wheels=vehicle_wheels(clean),
-                    plates=[])
+    return accuracy(est, meas, truth_u=ref, wheels=wheels, plates=[])
+
+
+def kind_estimators(kind: str) -> tuple[str, ...]:
+    """The estimators scored on a kind of the corpus (before it is written)."""
+    return OTHER_VEHICLES.get(KINDS[kind][0], (VEHICLE, PARAMS, ESTIMATORS))[2]
 
 
 def estimate_args(file: str | Path, estimator: str, out: str | Path,
-                  sensors: str | Path | None = None) -> list[str]:
+                  sensors: str | Path | None = None, vehicle: str = VEHICLE,
+                  params: str = PARAMS) -> list[str]:
     """The ``modelgen estimate`` arguments of a corpus file (vehicle and parameters stated:
     a logger's file carries no modelgen metadata)."""
-    args = ["estimate", str(file), "--vehicle", VEHICLE, "--params", PARAMS,
+    args = ["estimate", str(file), "--vehicle", vehicle, "--params", params,
             "--estimator", estimator, "--out", str(out), "--force"]
     return args + (["--sensors", str(sensors)] if sensors else [])
 
 
-#: The estimators scored: akf-rts and the best observer for a body accelerometer with a
-#: deflection sensor on this drive (clean base file: sta-implicit 0.0 mm, hosm-implicit ...).
+#: The estimators scored on the quarter car: akf-rts and the best observer for a body
+#: accelerometer with a deflection sensor (clean base drive: akf-rts 0.130 mm, sta-implicit
+#: 0.160 mm, hosm-implicit 0.643 mm).
 ESTIMATORS = ("akf-rts", "sta")
 
 
 def table(files: Sequence[CorpusFile], folder: Path) -> list[dict[str, Any]]:
-    """Estimate every file (and each drive's clean file) with :data:`ESTIMATORS`; rows of
+    """Estimate every file (and each drive's clean file) with its estimators; rows of
     kind, estimator, clean and logger RMS (mm), ratio, correlation, or the refusal."""
     import contextlib
     import io
@@ -635,19 +692,20 @@ def table(files: Sequence[CorpusFile], folder: Path) -> list[dict[str, Any]]:
     clean_rms: dict[tuple[str, str], Any] = {}
     rows = []
     for f in files:
-        for est in ESTIMATORS:
+        for est in f.estimators:
             key = (f.clean, est)
             if key not in clean_rms:
                 out = folder / f"est-clean-{f.drive}-{est}.csv"
                 with contextlib.redirect_stderr(io.StringIO()), \
                         contextlib.redirect_stdout(io.StringIO()):
-                    main(estimate_args(f.clean, est, out))
+                    main(estimate_args(f.clean, est, out, None, f.vehicle, f.params))
                 clean_rms[key] = score(out, f.clean)
             out = folder / f"est-{f.kind}-{est}.csv"
             err = io.StringIO()
             with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
                 try:
-                    code = main(estimate_args(f.path, est, out, f.sensors))
+                    code = main(estimate_args(f.path, est, out, f.sensors, f.vehicle,
+                                              f.params))
                 except SystemExit as exc:
                     code = exc.code
             row = {"kind": f.kind, "estimator": est, "clean_mm": clean_rms[key].rms_mm}

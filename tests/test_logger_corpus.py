@@ -46,7 +46,8 @@ def clean_scores(corpus, tmp_path_factory):
         key = (f.drive, estimator)
         if key not in cache:
             out = folder / f"{f.drive}-{estimator}.csv"
-            assert main(lc.estimate_args(f.clean, estimator, out)) == 0
+            assert main(lc.estimate_args(f.clean, estimator, out, None, f.vehicle,
+                                         f.params)) == 0
             cache[key] = lc.score(out, f.clean)
         return cache[key]
 
@@ -55,7 +56,7 @@ def clean_scores(corpus, tmp_path_factory):
 
 def _estimate(f, estimator, out, capsys):
     capsys.readouterr()
-    code = main(lc.estimate_args(f.path, estimator, out, f.sensors))
+    code = main(lc.estimate_args(f.path, estimator, out, f.sensors, f.vehicle, f.params))
     return code, capsys.readouterr().err
 
 
@@ -63,7 +64,7 @@ def test_corpus_has_the_kinds_the_issue_names(corpus):
     assert len(corpus) >= 12
     for kind in ("units", "time-ms", "time-us", "time-iso", "rounded", "jittered", "speed-10hz",
                  "gps", "tilted", "ac-coupled", "elliptic", "gaps", "standstill", "truncated",
-                 "mdf4"):
+                 "mdf4", "full-car"):
         assert Path(corpus[kind].path).is_file() and Path(corpus[kind].sensors).is_file()
 
 
@@ -106,13 +107,13 @@ KNOWN_SHORT = {
 }
 
 
-def _kinds():
-    return [pytest.param(k, marks=pytest.mark.xfail(reason=KNOWN_SHORT[k], strict=True))
-            if k in KNOWN_SHORT else k for k in lc.KINDS]
+def _cases():
+    return [pytest.param(k, e, marks=pytest.mark.xfail(reason=KNOWN_SHORT[k], strict=True))
+            if k in KNOWN_SHORT else pytest.param(k, e)
+            for k in lc.KINDS for e in lc.kind_estimators(k)]
 
 
-@pytest.mark.parametrize("estimator", lc.ESTIMATORS)
-@pytest.mark.parametrize("kind", _kinds())
+@pytest.mark.parametrize(("kind", "estimator"), _cases())
 def test_logger_file_estimates_like_its_clean_file(corpus, clean_scores, kind, estimator,
                                                     tmp_path, capsys):
     f = corpus[kind]
@@ -142,9 +143,10 @@ def test_logger_file_estimates_like_its_clean_file(corpus, clean_scores, kind, e
 def test_batch_writes_what_estimate_writes(corpus, kind, tmp_path, capsys):
     f = corpus[kind]
     one = tmp_path / "one.csv"
-    code, err = _estimate(f, "sta", one, capsys)
-    batch = ["batch", f.path, "--sensors", f.sensors, "--vehicle", lc.VEHICLE, "--params",
-             lc.PARAMS, "--estimator", "sta", "--out", str(tmp_path / "batch"), "--quiet"]
+    estimator = f.estimators[-1]  # an observer where it is scored (streamed when it can be)
+    code, err = _estimate(f, estimator, one, capsys)
+    batch = ["batch", f.path, "--sensors", f.sensors, "--vehicle", f.vehicle, "--params",
+             f.params, "--estimator", estimator, "--out", str(tmp_path / "batch"), "--quiet"]
     if code != 0:
         assert main(batch) == 1  # a failed drive: the batch says so
         return
