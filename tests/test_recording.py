@@ -217,7 +217,8 @@ def test_jitter_above_the_tolerance_is_resampled_and_recorded(tmp_path):
     assert "jitter" in rec["resampling"]["Acc"]["method"]
     assert abs(meas.dt / dt - 1) < 0.01
     bound = (w * 1.4 * dt) ** 2 / 8 + 1e-12  # the longest source step is 1.4 dt
-    assert np.max(np.abs(meas.channels["acc_body_wheel_mps2"] - np.sin(w * meas.time))) < bound
+    absolute = meas.time + t[0]  # the time base counts from the first stamp
+    assert np.max(np.abs(meas.channels["acc_body_wheel_mps2"] - np.sin(w * absolute))) < bound
 
 
 def test_the_tolerance_is_the_sensor_files(tmp_path):
@@ -607,9 +608,10 @@ def test_windows_exports_a_bom_latin1_and_a_units_row(tmp_path):
     np.testing.assert_array_equal(meas.channels["acc_body_wheel_mps2"], acc)
     rec = meas.metadata["recording"]
     assert rec["encoding"] == "latin-1" and rec["units_row"] == "s,m/s²,-"
-    (tmp_path / "w.csv").write_bytes(b"\xef\xbb\xbf" + "\n".join(rows).encode("utf-8"))
-    meas = load_recording(tmp_path / "w.csv", vehicle="quarter_car", sensors=toml,
-                          speed_kmh=36.0)
+    (tmp_path / "w.csv").write_bytes(b"\xef\xbb\xbf# vehicle: quarter_car\n"
+                                     + "\n".join(rows).encode("utf-8"))
+    meas = load_recording(tmp_path / "w.csv", sensors=toml, speed_kmh=36.0)
+    assert meas.vehicle == "quarter_car"  # named by the metadata line after the mark
     np.testing.assert_array_equal(meas.channels["acc_body_wheel_mps2"], acc)
 
 
@@ -619,3 +621,46 @@ def test_decimal_commas_are_named(tmp_path):
     with pytest.raises(DataError) as exc:
         load_recording(tmp_path / "d.csv", vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
     assert "decimal commas" in _one_line_error(exc) and "line 2" in str(exc.value)
+
+
+def test_epoch_milliseconds_become_seconds_from_the_first_stamp(tmp_path):
+    """A logger's clock in epoch ms (1.7e12): read relative to its first stamp, which the
+    record keeps; in absolute seconds float64 could not hold a uniform 1 ms step."""
+    epoch = 1_714_557_600_000
+    stamps = [str(epoch + k) for k in range(500)]
+    data, toml = _qc_file(tmp_path, stamps, np.sin(np.arange(500) * 1e-3), time_unit="ms")
+    meas = load_recording(data, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    np.testing.assert_allclose(meas.time, np.arange(500) * 1e-3, rtol=0, atol=1e-12)
+    assert meas.metadata["recording"]["start_time"] == f"{epoch} ms"
+
+
+def test_a_speed_that_starts_late_cuts_the_drive_not_holds_it(tmp_path, caplog):
+    """A 10 Hz speed from 2 s on beside 1 kHz channels from 0 s: the speed is held for at most
+    one of its steps (0.1 s), the drive cut to 1.9 s onward with one warning."""
+    t = np.arange(5001) * 1e-3
+    v = 10.0 + 0.5 * t
+    speed = [repr(float(x)) if k % 100 == 0 and k >= 2000 else "" for k, x in enumerate(v)]
+    data, toml = _qc_file(tmp_path, [repr(float(x)) for x in t], np.sin(t), speed=speed)
+    with caplog.at_level(logging.WARNING, logger="modelgen"):
+        meas = load_recording(data, vehicle="quarter_car", sensors=toml)
+    assert abs(meas.time[0] - 1.9) < 1e-9 and abs(meas.time[-1] - 5.0) < 1e-9
+    assert meas.metadata["recording"]["trimmed_s"][0] == pytest.approx(1.9)
+    np.testing.assert_allclose(meas.speed[meas.time >= 2.0], v[t >= 2.0 - 1e-12], rtol=1e-12)
+    assert np.all(meas.speed[meas.time < 2.0] == v[2000])  # held, 0.1 s at most
+    assert sum("cut to that stretch" in r.getMessage() for r in caplog.records) == 1
+
+
+def test_an_mdf4_unit_that_contradicts_the_sensor_file_is_refused(tmp_path):
+    """The MDF4 channel says g, the sensor file (no unit: m/s^2) would read it as m/s^2."""
+    t = np.arange(300) * 1e-3
+    path = write_mdf_groups(tmp_path / "u.mf4", [(t, {"AccZ": 0.1 * np.sin(t)})],
+                            units={"AccZ": "g"})
+    toml = _write(tmp_path / "u.toml", '[time]\ncolumn = "master"\n[[channel]]\n'
+                  'kind = "acceleration"\nat = "wheel"\ncolumn = "AccZ"\n')
+    with pytest.raises(DataError) as exc:
+        load_recording(path, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    assert 'unit = "g"' in _one_line_error(exc)
+    _write(tmp_path / "u.toml", toml.read_text() + 'unit = "g"\n')
+    meas = load_recording(path, vehicle="quarter_car", sensors=toml, speed_kmh=36.0)
+    np.testing.assert_allclose(meas.channels["acc_body_wheel_mps2"], 0.1 * GRAVITY * np.sin(t),
+                               rtol=1e-15)

@@ -32,6 +32,7 @@ from modelgen.world.logger_map import (
 )
 from modelgen.world.measurement import Measurement
 from modelgen.world.time_base import unify
+from modelgen.world.travel import cut_standstill, travel
 
 log = logging.getLogger("modelgen")
 #: Columns of a modelgen-format file that are not sensor channels.
@@ -128,15 +129,12 @@ def _peek_metadata(path: Path) -> dict[str, str]:
         from modelgen.world.logger_mdf import mdf_metadata
 
         return mdf_metadata(path)
-    out: dict[str, str] = {}
-    with path.open(encoding="utf-8", errors="replace") as fh:
-        for line in fh:
-            if line.strip() and not line.startswith("#"):
-                break
-            key, colon, value = line[1:].partition(":")
-            if colon and key.strip():
-                out[key.strip()] = value.strip()
-    return out
+    from modelgen.io.logger_csv import csv_head
+
+    try:
+        return csv_head(path)[0]
+    except DataError:
+        return {}  # an empty file: the reader says so
 
 
 def _modelgen_file(path: Path, vehicle: Any, speed_kmh: float | None) -> Measurement:
@@ -172,26 +170,34 @@ def _peek_columns(path: Path) -> list[str]:
         from modelgen.world.logger_mdf import mdf_channel_names
 
         return mdf_channel_names(path)
-    with path.open(encoding="utf-8", errors="replace") as fh:
-        for line in fh:
-            if line.strip() and not line.startswith("#"):
-                return [c.strip() for c in line.split(",")]
-    return []
+    from modelgen.io.logger_csv import csv_head
+
+    try:
+        return csv_head(path)[1]
+    except DataError:
+        return []  # an empty file: the reader says so
 
 
 def _time_seconds(raw: np.ndarray, lmap: LoggerMap, first_line: int, where: str
                   ) -> tuple[np.ndarray, str | None]:
-    """The time column in s (and the first stamp as text for ISO 8601), checked."""
+    """The time column in s from its first stamp (and that stamp as text unless 0), checked.
+
+    Relative, because a logger's clock (epoch milliseconds, hours of uptime) leaves too few
+    float64 digits for a uniform step once in seconds (1.7e9 s carries 2.4e-7 s of rounding).
+    """
     if lmap.time_unit == "iso8601":
         from modelgen.io.logger_csv import parse_iso8601
 
         return parse_iso8601(raw, first_line, where)
-    t = np.asarray(raw, dtype=np.float64) * TIME_UNITS[lmap.time_unit]
-    bad = np.flatnonzero(~np.isfinite(t))
+    stamps = np.asarray(raw, dtype=np.float64)
+    bad = np.flatnonzero(~np.isfinite(stamps))
     if bad.size:
         raise DataError(f"{where}line {first_line + int(bad[0])}: the time column "
                         f"{lmap.time_column!r} is empty or not finite")
-    return t, None
+    first = float(stamps[0])
+    t = (stamps - first) * TIME_UNITS[lmap.time_unit] if first else \
+        stamps * TIME_UNITS[lmap.time_unit]
+    return t, (f"{first:.17g} {lmap.time_unit}" if first else None)
 
 
 def _check_increasing(t: np.ndarray, lmap: LoggerMap, first_line: int, where: str) -> None:
@@ -231,13 +237,39 @@ def _series(path: Path, lmap: LoggerMap, where: str
         return series, meta, raw.header
     from modelgen.world.logger_mdf import read_logger_mdf
 
-    series, meta, names = read_logger_mdf(path, lmap, optional, TIME_UNITS[lmap.time_unit])
+    series, meta, names, units = read_logger_mdf(path, lmap, optional,
+                                                 TIME_UNITS[lmap.time_unit])
+    _check_mdf_units(units, lmap, where)
+    first = min(float(t[0]) for t, _ in series.values()) if series else 0.0
+    if first:  # one offset for every group: they stay aligned (as a CSV's, from the first)
+        series = {n: (t - first, x) for n, (t, x) in series.items()}
+        meta["start_time"] = f"{first:.17g} s"
     for name, (t, _) in series.items():
         back = np.flatnonzero(np.diff(t) <= 0)
         if back.size:
             raise DataError(f"{where}channel {name!r}: time is not strictly increasing at "
                             f"sample {int(back[0]) + 1}")
     return series, meta, names
+
+
+def _check_mdf_units(units: Mapping[str, str], lmap: LoggerMap, where: str) -> None:
+    """An MDF4 channel's own unit text against the sensor file's unit (the SI one when it
+    names none): a known unit that differs is refused, a factor of 9.81 or 3.6 otherwise.
+    Unknown texts (``V``, ``-``) and channels with a scale or offset are the sensor file's."""
+    from modelgen.world.logger_map import UNITS
+    from modelgen.world.logger_mdf import unit_name
+
+    declared = {c: ch.unit for ch in lmap.channels for c in ch.columns
+                if ch.unit and (ch.scale, ch.offset) == (1.0, 0.0)}
+    if lmap.speed_column:
+        declared[lmap.speed_column] = lmap.speed_unit
+    for column, text in units.items():
+        stated = unit_name(text)
+        if column in declared and stated != declared[column] and (
+                stated in UNITS or stated in SPEED_UNITS):
+            raise DataError(f"{where}channel {column!r} is in {text!r} by the file, the sensor "
+                            f"file says {declared[column]!r}: set unit = \"{stated}\" in its "
+                            "table (or a scale)")
 
 
 def read_logger_file(path: str | os.PathLike[str], lmap: LoggerMap,
@@ -263,7 +295,11 @@ def read_logger_file(path: str | os.PathLike[str], lmap: LoggerMap,
     record["rate_hz"] = tb.record["rate_hz"]
     if tb.record["resampled"]:
         record["resampling"] = tb.record["resampled"]
-    speed, distance, record["speed_source"], extra = _travel(tb, lmap, speed_kmh, where)
+    if "trimmed_s" in tb.record:
+        record["trimmed_s"] = tb.record["trimmed_s"]
+        log.warning("warning: %s: a slower channel covers only %.6g s to %.6g s of the file; "
+                    "the drive is cut to that stretch", path, *tb.record["trimmed_s"])
+    speed, distance, record["speed_source"], extra = travel(tb, lmap, speed_kmh, where)
     record.update(extra)
     channels: dict[str, np.ndarray] = {}
     gravity_removed: list[str] = []
@@ -294,7 +330,7 @@ def read_logger_file(path: str | os.PathLike[str], lmap: LoggerMap,
     except DataError as exc:
         raise DataError(f"{where}{exc}") from None
     if record["speed_source"] != "constant":
-        meas = _standstill(meas, record, where)
+        meas = cut_standstill(meas, record, where)
     return meas
 
 
@@ -331,65 +367,6 @@ def _three_axis(tb: Any, ch: ChannelMap, speed: np.ndarray, where: str
     except DataError as exc:
         raise DataError(f"{where}channel {ch.name}: {exc}") from None
     return np.asarray(vertical, dtype=np.float64), dict(info)
-
-
-def _travel(tb: Any, lmap: LoggerMap, speed_kmh: float | None, where: str
-            ) -> tuple[np.ndarray, np.ndarray, str, dict[str, Any]]:
-    """Speed (N,) m/s, distance (N,) m, the source and what the source records."""
-    from modelgen.world.measurement_files import _distance
-
-    t = tb.time
-    if speed_kmh is not None:
-        if not (isinstance(speed_kmh, int | float) and np.isfinite(speed_kmh) and speed_kmh > 0):
-            raise DataError(f"{where}--speed must be > 0 km/h, got {speed_kmh!r}")
-        v = np.full(t.size, speed_kmh / 3.6)
-        return v, (t - t[0]) * (speed_kmh / 3.6), "constant", {}
-    if lmap.speed_column:
-        v = tb.values[lmap.speed_column] * SPEED_UNITS[lmap.speed_unit]
-        return _finite_speed(v, lmap.speed_column, where), _distance(t, v, None), "column", {}
-    if "speed_mps" in tb.values:
-        v = _finite_speed(tb.values["speed_mps"], "speed_mps", where)
-        d = tb.values.get("distance_m")
-        return v, _distance(t, v, None) if d is None else d, "column", {}
-    if "distance_m" in tb.values:
-        d = tb.values["distance_m"]
-        return np.gradient(d, t), d, "column", {}
-    if lmap.lat_column:
-        from modelgen.world.gps_speed import speed_from_positions
-
-        try:
-            v, d, info = speed_from_positions(t, tb.values[lmap.lat_column],
-                                              tb.values[lmap.lon_column],
-                                              columns=(lmap.lat_column, lmap.lon_column))
-        except DataError as exc:
-            raise DataError(f"{where}{exc}") from None
-        return np.asarray(v, dtype=np.float64), np.asarray(d, dtype=np.float64), "gps", \
-            {"gps": dict(info)}
-    raise DataError(f"{where}no speed: the sensor file names no [speed] column (nor "
-                    "[position] lat/lon) and the file has no speed_mps/distance_m; add one, or "
-                    "state a constant speed (--speed KMH)")
-
-
-def _finite_speed(v: np.ndarray, column: str, where: str) -> np.ndarray:
-    bad = np.flatnonzero(~np.isfinite(v))
-    if bad.size:
-        raise DataError(f"{where}the speed column {column!r} has no value at sample "
-                        f"{int(bad[0])}; fill it or state a constant speed (--speed KMH)")
-    return v
-
-
-def _standstill(meas: Measurement, record: dict[str, Any], where: str) -> Measurement:
-    """Standstill stretches as gaps (:mod:`modelgen.world.standstill`), recorded."""
-    from modelgen.world.standstill import mark_standstill
-
-    try:
-        meas, stood = mark_standstill(meas)
-    except DataError as exc:
-        raise DataError(f"{where}{exc}") from None
-    if stood.get("intervals"):
-        record["standstill"] = stood
-    meas.metadata["recording"] = record
-    return meas
 
 
 def recorded_true_road(path: str | os.PathLike[str], inputs: tuple[str, ...], *,
