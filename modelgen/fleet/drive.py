@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from modelgen.errors import DataError, ModelgenError
-from modelgen.estimation.gaps import drive_warning
+from modelgen.estimation.gaps import drive_warning, valid_from_record
 from modelgen.fleet.config import BatchConfig
 from modelgen.fleet.segments import drive_rows, failed_row, segment_paths
 from modelgen.io.profile_text import profile_rows
@@ -219,22 +219,28 @@ def _whole(path: Path, digest: str, config: BatchConfig, out: Path) -> DriveResu
         est.metadata["recording"] = meas.metadata["recording"]
     save_estimate(out, est, model.coordinate_units, force=True, coordinates=model.coordinates)
     keep = _Accumulator(model, params, len(meas), config.segment_m)
-    kept = np.flatnonzero(profile_rows(est.distance, getattr(est, "valid", None)))
+    valid = getattr(est, "valid", None)
+    if valid is None:
+        valid = valid_from_record((est.metadata or {}).get("gaps"), len(est.time))
+    kept = np.flatnonzero(profile_rows(est.distance, valid))
     if kept.size:  # the segments start at the first valid sample, as the IRI's
         keep.segments.d0 = float(est.distance[kept[0]])
     keep.add_position(meas)
     keep.add(est)
     keep.start = _drive_start(meas)
-    note = drive_warning(path.name, est.metadata, est.distance, meas.dt)
+    note = drive_warning(path.name, est.metadata, est.distance, meas.dt,
+                         getattr(est, "valid", None))
     return _result(path, digest, config, model, params, keep, False, out, note or "")
 
 
 def _drive_start(meas: Any) -> str:
-    """The drive's start date-time as its file states it (metadata ``start_time``,
-    ``start_utc`` or ``recorded_at``), else empty."""
+    """The drive's start date-time as its file states it (metadata or, for a logger's file,
+    its ``recording``: ``start_time`` (the first ISO 8601 stamp), ``start_utc`` or
+    ``recorded_at``), else empty."""
     meta = getattr(meas, "metadata", None) or {}
-    return next((str(meta[k]) for k in ("start_time", "start_utc", "recorded_at")
-                 if meta.get(k)), "")
+    recording = meta.get("recording") if isinstance(meta.get("recording"), dict) else {}
+    return next((str(m[k]) for m in (meta, recording)
+                 for k in ("start_time", "start_utc", "recorded_at") if m.get(k)), "")
 
 
 class _Accumulator:
@@ -289,8 +295,11 @@ class _Accumulator:
         k = slice(self.filled, self.filled + n)
         self.distance[k] = est.distance
         self.time[k] = est.time
-        if getattr(est, "valid", None) is not None:
-            self.valid[k] = est.valid
+        valid = getattr(est, "valid", None)
+        if valid is None:  # a baseline's estimate says so in its record only
+            valid = valid_from_record((getattr(est, "metadata", None) or {}).get("gaps"), n)
+        if valid is not None:
+            self.valid[k] = valid
         self.u[k] = est.u  # a copy: est.u is a view of the piece's whole output array
         self.filled += n
         diag = getattr(est, "diagnostics", None) or {}
