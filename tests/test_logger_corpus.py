@@ -97,7 +97,7 @@ def test_corpus_files_carry_what_they_claim(corpus):
 KNOWN_SHORT = {
     "elliptic": "logger_filters.compensate's zero-phase inverse has an end effect: the "
                 "compensated deflection's error below 20 Hz is 1e-6 m inside the record, 1e-4 m "
-                "over its last second; road error 5.9 mm over the last 5 s (clean 0.6)",
+                "over its last second; road error 6.6 mm over the last 5 s (clean 0.6)",
     "gaps": "a 0.5 s gap in the accelerometer alone is still interpolated through (-170 mm "
             "at 25 s), and after the 1 s gap in every channel the restart settles over ~5 s "
             "(30-80 mm at 17-21 s) while only 0.5 s after it is marked not valid",
