@@ -199,3 +199,55 @@ def test_a_logger_mdf4_without_its_sensor_file_is_refused(corpus, tmp_path, caps
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "AccZ, Defl, VehSpd" in lines[0] and "--sensors" in lines[0]
     assert not out.exists()
+
+
+def _broken_units(corpus, tmp_path, what):
+    """A copy of the ``units`` file and its sensor file, broken one way: (csv, toml, word the
+    one-line refusal must contain)."""
+    f = corpus["units"]
+    text, toml = Path(f.path).read_text(), Path(f.sensors).read_text()
+    if what == "gravity":  # the reading still carries +1 g, declared removed
+        lines = text.splitlines()
+        rows = [r.split(",") for r in lines[1:]]
+        for r in rows:
+            r[1] = repr(float(r[1]) + 1.0)
+        text = "\n".join([lines[0], *(",".join(r) for r in rows)]) + "\n"
+        word = "gravity"
+    elif what == "unit":  # an acceleration said to be in mm
+        toml = toml.replace('unit = "g"', 'unit = "mm"')
+        word = "unit"
+    elif what == "time-unit":
+        toml = toml.replace('unit = "s"', 'unit = "minutes"')
+        word = "unit"
+    elif what == "backwards":  # two rows swapped: time not increasing
+        lines = text.splitlines()
+        lines[500], lines[501] = lines[501], lines[500]
+        text = "\n".join(lines) + "\n"
+        word = "increasing"
+    elif what == "text-cell":
+        lines = text.splitlines()
+        lines[700] = lines[700].replace(",", ",x", 1)
+        text = "\n".join(lines) + "\n"
+        word = "line"
+    else:
+        raise ValueError(what)
+    csv, sensors = tmp_path / "broken.csv", tmp_path / "broken.csv.toml"
+    csv.write_text(text)
+    sensors.write_text(toml)
+    return csv, sensors, word
+
+
+@pytest.mark.parametrize("what", ["gravity", "unit", "time-unit", "backwards", "text-cell"])
+def test_broken_logger_files_keep_the_contract(corpus, tmp_path, capsys, caplog, what):
+    """Bad input: one line naming the file and what is wrong, exit 1, nothing written, no
+    progress line before it."""
+    csv, sensors, word = _broken_units(corpus, tmp_path, what)
+    out = tmp_path / "est.csv"
+    capsys.readouterr()
+    caplog.clear()
+    assert main(lc.estimate_args(csv, "sta", out, sensors)) == 1
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1, lines
+    assert "broken.csv" in lines[0] and word in lines[0].lower(), lines[0]
+    assert not out.exists()
+    assert not [r for r in caplog.records if "wrote" in r.getMessage()]
