@@ -251,3 +251,26 @@ def test_broken_logger_files_keep_the_contract(corpus, tmp_path, capsys, caplog,
     assert "broken.csv" in lines[0] and word in lines[0].lower(), lines[0]
     assert not out.exists()
     assert not [r for r in caplog.records if "wrote" in r.getMessage()]
+
+
+@pytest.mark.parametrize("kind", ["units", "mdf4", "tilted"])
+def test_sensor_gap_of_a_logger_file_is_its_clean_file_s(corpus, kind, tmp_path, capsys):
+    """``estimate --score`` drives the model over the estimated road and compares it with the
+    channels: on a logger's file it must compare the channels in SI, as on the clean file
+    (the same signals through unit conversions and 10-digit text, the three-axis vertical
+    recovered from the rotation: within 1 % per channel; the raw g or mm would be off by
+    orders of magnitude)."""
+    from modelgen.io.csv import read_measurement_csv
+    from modelgen.io.metadata import decode_metadata
+
+    f = corpus[kind]
+    gaps = []
+    for path, sensors in ((f.path, f.sensors), (f.clean, None)):
+        out = tmp_path / f"{Path(path).stem}.csv"
+        args = [*lc.estimate_args(path, "sta", out, sensors, f.vehicle, f.params), "--score"]
+        assert main(args) == 0, capsys.readouterr().err
+        gaps.append(decode_metadata(read_measurement_csv(out).metadata)["sensor_gap"])
+    logger, clean = gaps
+    assert set(logger["channels"]) == set(clean["channels"])
+    for name, ref in clean["channels"].items():
+        assert logger["channels"][name]["rms"] == pytest.approx(ref["rms"], rel=0.01), name
