@@ -98,9 +98,11 @@ KNOWN_SHORT = {
     "elliptic": "logger_filters.compensate's zero-phase inverse has an end effect: the "
                 "compensated deflection's error below 20 Hz is 1e-6 m inside the record, 1e-4 m "
                 "over its last second; road error 6.6 mm over the last 5 s (clean 0.6)",
-    "gaps": "a 0.5 s gap in the accelerometer alone is still interpolated through (-170 mm "
-            "at 25 s), and after the 1 s gap in every channel the restart settles over ~5 s "
-            "(30-80 mm at 17-21 s) while only 0.5 s after it is marked not valid",
+    "gaps": "a gap in the accelerometer alone (0.5 s) is interpolated through the "
+            "integrators: up to 210 mm of error over +-5 s around it (6.1 mm band-passed on "
+            "its own, sta); a gap in every channel (1 s) splits them, but the piece before it "
+            "ends with up to 16 mm of error in its last second (0.94 mm sta, 1.30 akf-rts, on "
+            "its own), rows marked valid",
     "standstill": "the standstill made a gap: the integrations stop and restart at its ends "
                   "(-13 to -28 mm over the last 2 s before it); the same drive read with its "
                   "standstill left in (the clean file) scores 0.42 mm",
