@@ -288,12 +288,12 @@ def identify(motions: Sequence[Motion], model: VehicleModel, start: ParameterSet
     H = np.array(build_problem(model, start, free, known, weights, rows=rows)
                  .hessian(np.ones(len(free)), Z))
     dropped = _unidentifiable(H, free, probe)
-    for name, why in dropped.items():
-        say(f"not identifiable: {name} ({why}); kept at {start.values[name]:g}")
     free = [n for n in free if n not in dropped]
-    if not free:
+    if not free:  # before any progress line: an error is the only line the user sees
         raise DataError("none of the free parameters is identifiable from these drives: "
                         + "; ".join(f"{n}: {w}" for n, w in dropped.items()))
+    for name, why in dropped.items():
+        say(f"not identifiable: {name} ({why}); kept at {start.values[name]:g}")
     while True:
         problem = build_problem(model, start, free, known, weights, verbose, rows)
         rho, stats = solve(problem, Z)
