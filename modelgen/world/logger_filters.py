@@ -416,22 +416,69 @@ def _target(power: Array) -> Array:
     return (1.0 + q) * p / (p + q)
 
 
+#: The frequency-domain inverse looks this many periods of the cascade's lowest half-power
+#: frequency ahead and behind: its impulse response has decayed below 1e-3 of its peak by
+#: about 30 periods (the smooth step :func:`_target` rings at the corner), so the record is
+#: continued that far at both ends.
+PAD_PERIODS = 30.0
+#: The continuation's linear predictor: its order, and the samples at each end it is fitted
+#: to (in predictor orders).
+AR_ORDER = 20
+AR_FIT = 100
+
+
 def _inverted(x: Array, sos: Array, dt: float, f_low: float) -> Array:
+    """The frequency-domain inverse conj(H) T(|H|^2) / |H|^2 of ``sos`` applied to ``x`` (N,),
+    over the record continued at both ends by linear prediction (:func:`_continued`)."""
     from scipy.fft import irfft, next_fast_len, rfft, rfftfreq
     from scipy.signal import sosfreqz
 
     n = len(x)
-    pad = int(min(n - 1, np.ceil(3.0 / (f_low * dt))))
-    # a mirror, not a point reflection: a point reflection shifts the extension's mean by
-    # twice the end value, a step whose in-band part the inverted high-pass integrates
-    head = x[pad:0:-1]
-    tail = x[-2:-pad - 2:-1]
-    ext = np.concatenate([head, x, tail])
+    pad = int(np.ceil(PAD_PERIODS / (f_low * dt)))
+    head, tail = _continued(x[::-1], pad)[::-1], _continued(x, pad)
+    # the mean taken out and put back through the inverse's gain at 0 Hz (real: a real
+    # filter's H(1) is real), so that the zeros the FFT pads with meet no step
+    level = float(np.mean(x))
+    ext = np.concatenate([head, x, tail]) - level
     nfft = next_fast_len(len(ext), real=True)
     _, h = sosfreqz(sos, worN=rfftfreq(nfft, dt), fs=1.0 / dt)
     power = np.abs(h) ** 2
     factor = np.conj(h) * _target(power) / np.maximum(power, np.finfo(float).tiny)
-    return irfft(rfft(ext, nfft) * factor, nfft)[pad:pad + n]
+    out = irfft(rfft(ext, nfft) * factor, nfft)[pad:pad + n]
+    return out + level * float(np.real(factor[0]))
+
+
+def _continued(x: Array, pad: int) -> Array:
+    """``pad`` samples continuing ``x`` (N,) past its last one: (pad,).
+
+    A causal filter delays the signal: its inverse needs the filtered record beyond the end,
+    which a mirror cannot give (a mirror reverses the delay: an error of about twice the
+    delay times the slope, 5 mm on a 10 mm deflection). The continuation is the least-squares
+    linear predictor of order :data:`AR_ORDER` fitted to the last ``AR_FIT * AR_ORDER``
+    samples (their mean removed; roots outside the unit circle reflected inside, so that it
+    decays), run on past the end: it carries the end's value, slope and curvature and the
+    band-limited signal's oscillation, and dies out into the mean. A record too short for the
+    fit (fewer than 4 orders) is mirrored instead.
+    """
+    from scipy.signal import lfilter, lfiltic
+
+    p = AR_ORDER
+    seg = x[-min(len(x), AR_FIT * p):]
+    if len(seg) < 4 * p:
+        idx = np.abs((len(x) - 2 - np.arange(pad)) % (2 * len(x) - 2) - (len(x) - 1))
+        return x[len(x) - 1 - idx] if len(x) > 1 else np.full(pad, x[-1])
+    mean = float(np.mean(seg))
+    s = seg - mean
+    lagged = np.column_stack([s[p - k - 1:len(s) - k - 1] for k in range(p)])
+    coef = np.linalg.lstsq(lagged, s[p:], rcond=None)[0]
+    roots = np.roots(np.concatenate([[1.0], -coef]))
+    outside = np.abs(roots) >= 1.0
+    if np.any(outside):
+        roots[outside] = 0.999 / np.conj(roots[outside])
+        coef = -np.real(np.poly(roots))[1:]
+    den = np.concatenate([[1.0], -coef])
+    zi = lfiltic([1.0], den, s[::-1][:p])
+    return lfilter([1.0], den, np.zeros(pad), zi=zi)[0] + mean
 
 
 def half_power_band(stages: Prefilter, dt: float, sos: Array | None = None
