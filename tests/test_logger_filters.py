@@ -327,3 +327,41 @@ def test_the_causal_chain_refuses_a_prefiltered_channel_in_one_line(tmp_path, ca
     assert len(err.splitlines()) == 1 and "acc_body_wheel_mps2" in err, err
     assert "pre-filtered" in err and "offline" in err, err
     assert not out.exists()
+
+
+END_STAGES = [
+    ({**ELLIPTIC, "cutoff_hz": 60.0}, FS),  # the corpus's anti-alias filter
+    (ELLIPTIC, FS),
+    ({"type": "chebyshev1", "order": 5, "cutoff_hz": 30.0, "ripple_db": 1.0}, FS),
+    ({"type": "chebyshev2", "order": 6, "cutoff_hz": 40.0, "attenuation_db": 50.0}, FS),
+    ({"sos": signal.ellip(3, 0.3, 40.0, 25.0, fs=500.0, output="sos").tolist(),
+      "rate_hz": 500.0}, 500.0),
+]
+
+
+@pytest.mark.parametrize(("stage", "fs"), END_STAGES,
+                         ids=["elliptic-60", "elliptic-20", "chebyshev1", "chebyshev2", "sos"])
+def test_compensation_has_no_end_effect(stage, fs):
+    """The record's ends are compensated as well as its inside: a band-limited random signal
+    (white noise low-passed zero-phase by scipy to 0.4 of the filter's half-power corner),
+    through a logger that was running before the record began (its first 5 s dropped), back:
+    the error's rms over the first and over the last second is within twice the interior's
+    (measured: 0.8-1.4 times), or within 5e-5 of the signal's rms where the interior is better
+    than that (the Chebyshev II: 1e-7 inside, 1e-5 at the end). A mirror at the ends (the
+    former continuation) leaves 0.3-1.4 % of the signal's rms in the first second and
+    0.1-4 % in the last: a causal filter's delay, reversed."""
+    stages = parse(stage, "x")
+    dt = 1.0 / fs
+    _, hi = half_power_band(stages, dt)
+    rng = np.random.default_rng(7)
+    band = signal.butter(8, 0.4 * hi, fs=fs, output="sos")
+    x = signal.sosfiltfilt(band, rng.standard_normal(int(35 * fs)))
+    x /= x.std()
+    logged = apply(x, stages, dt)
+    skip, sec = int(5 * fs), int(fs)
+    err = compensate(logged[skip:], stages, dt) - x[skip:]
+    rms = {k: float(np.sqrt(np.mean(err[s] ** 2))) for k, s in
+           (("first", slice(0, sec)), ("inside", slice(5 * sec, -5 * sec)),
+            ("last", slice(-sec, None)))}
+    bound = max(2.0 * rms["inside"], 5e-5)
+    assert rms["first"] <= bound and rms["last"] <= bound, rms

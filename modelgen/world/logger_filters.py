@@ -31,9 +31,13 @@ first sample's value (:func:`apply`). The preprocessing undoes it offline
   low-pass, an ``elliptic``; a ``chebyshev2``; ``sos``) is inverted in the frequency domain,
   conj(H) T(|H|^2) / |H|^2 with T a smooth step from 0 to 1 through 1/2 at |H|^2 = 1/2
   (:func:`_target`): zero phase, unit gain (ripple removed, to 1e-4) in the half-power band,
-  never amplifying by more than 1.23. It looks ahead and behind by about a period of the
-  lowest cut-off: within that of the record's ends it is approximate (a high-pass without a
-  zero at z = 1, such as an even-order elliptic one, is undone this way).
+  never amplifying by more than 1.23. It looks ahead and behind (30 periods of the lowest
+  corner until its ringing is below 1e-3): the record is continued past both ends by a
+  linear predictor fitted to each end (:func:`_continued`), so that a causal filter's delay
+  is carried on rather than reversed (a mirror left 5 mm at the end of a 10 mm deflection);
+  the first and last second are then compensated as well as the interior (low-passes:
+  within 1.4 times its error). A high-pass without a zero at z = 1, such as an even-order
+  elliptic one, is undone this way too, less well at the ends (up to 3e-3 of the signal).
 
 What lies outside the cascade's half-power band [f_lo, f_hi] is lost for good
 (:func:`half_power_band`, :func:`lost_waves`): at speed v, waves longer than v / f_lo (a
@@ -319,9 +323,16 @@ def compensate(values: Array, stages: Prefilter, dt: float) -> Array:
     by its causal inverse with each integrator 1 / (1 - z^-1) made leaky at f_c / 1000
     (:data:`LEAK`), the mean removed (0 Hz is lost; the high-pass's state at the start is
     unknown); what is left (``zero-phase``) is inverted in the frequency domain, all stages'
-    together, over the record mirrored at both ends (three periods of its lowest cut-off, at
-    most the record's length): conj(H) T(|H|^2) / |H|^2, T of :func:`_target` (unit gain and
-    zero phase in its half-power band).
+    together: conj(H) T(|H|^2) / |H|^2, T of :func:`_target` (unit gain and zero phase in
+    its half-power band), over the record continued at both ends by linear prediction
+    (:func:`_continued`, :data:`PAD_PERIODS` periods of the lowest half-power frequency, at
+    most 4 record lengths).
+
+    Residual at the ends (a band-limited random signal, the logger running before the record
+    began; tests/test_logger_filters.py): the error's rms over the first and the last second
+    is 0.8-1.4 times the interior's (elliptic, Chebyshev I/II and ``sos`` low-passes); a
+    zero-phase high-pass (an even-order elliptic at 1 Hz) 10-30 times, up to 3e-3 of the
+    signal's rms.
     """
     from scipy.signal import sosfilt, sosfilt_zi
 
@@ -434,7 +445,8 @@ def _inverted(x: Array, sos: Array, dt: float, f_low: float) -> Array:
     from scipy.signal import sosfreqz
 
     n = len(x)
-    pad = int(np.ceil(PAD_PERIODS / (f_low * dt)))
+    # beyond a few record lengths the continuation has died out into the mean
+    pad = int(min(np.ceil(PAD_PERIODS / (f_low * dt)), 4 * n))
     head, tail = _continued(x[::-1], pad)[::-1], _continued(x, pad)
     # the mean taken out and put back through the inverse's gain at 0 Hz (real: a real
     # filter's H(1) is real), so that the zeros the FFT pads with meet no step
@@ -453,32 +465,42 @@ def _continued(x: Array, pad: int) -> Array:
 
     A causal filter delays the signal: its inverse needs the filtered record beyond the end,
     which a mirror cannot give (a mirror reverses the delay: an error of about twice the
-    delay times the slope, 5 mm on a 10 mm deflection). The continuation is the least-squares
-    linear predictor of order :data:`AR_ORDER` fitted to the last ``AR_FIT * AR_ORDER``
-    samples (their mean removed; roots outside the unit circle reflected inside, so that it
-    decays), run on past the end: it carries the end's value, slope and curvature and the
-    band-limited signal's oscillation, and dies out into the mean. A record too short for the
-    fit (fewer than 4 orders) is mirrored instead.
+    delay times the slope: 5.7 mm at the end of a deflection of 8 mm rms behind a 60 Hz
+    elliptic). The
+    continuation is the least-squares linear predictor of order :data:`AR_ORDER`, fitted to
+    the last ``AR_FIT * AR_ORDER`` samples (their mean removed; roots outside the unit circle
+    reflected into it, the same spectrum without growth), run on past the end: it carries
+    the end's value, slope and curvature and the band-limited signal's oscillation. It is
+    faded out into the mean over the last two thirds of ``pad`` (what a root on the unit
+    circle keeps oscillating ends before the FFT's zeros). A record too short for the fit
+    (fewer than 4 orders), or one with a sample not finite, is mirrored instead.
     """
     from scipy.signal import lfilter, lfiltic
 
     p = AR_ORDER
     seg = x[-min(len(x), AR_FIT * p):]
-    if len(seg) < 4 * p:
+    if len(seg) < 4 * p or not np.all(np.isfinite(seg)):
+        if len(x) < 2:
+            return np.full(pad, x[-1])
+        # the record mirrored about its last sample, repeated as often as pad needs
         idx = np.abs((len(x) - 2 - np.arange(pad)) % (2 * len(x) - 2) - (len(x) - 1))
-        return x[len(x) - 1 - idx] if len(x) > 1 else np.full(pad, x[-1])
+        return x[len(x) - 1 - idx]
     mean = float(np.mean(seg))
     s = seg - mean
     lagged = np.column_stack([s[p - k - 1:len(s) - k - 1] for k in range(p)])
     coef = np.linalg.lstsq(lagged, s[p:], rcond=None)[0]
     roots = np.roots(np.concatenate([[1.0], -coef]))
-    outside = np.abs(roots) >= 1.0
+    outside = np.abs(roots) > 1.0
     if np.any(outside):
-        roots[outside] = 0.999 / np.conj(roots[outside])
+        roots[outside] = 1.0 / np.conj(roots[outside])  # the same spectrum, not growing
         coef = -np.real(np.poly(roots))[1:]
     den = np.concatenate([[1.0], -coef])
     zi = lfiltic([1.0], den, s[::-1][:p])
-    return lfilter([1.0], den, np.zeros(pad), zi=zi)[0] + mean
+    ahead = lfilter([1.0], den, np.zeros(pad), zi=zi)[0]
+    fade = np.ones(pad)
+    k = pad // 3
+    fade[k:] = 0.5 * (1.0 + np.cos(np.pi * np.arange(pad - k) / (pad - k)))
+    return ahead * fade + mean
 
 
 def half_power_band(stages: Prefilter, dt: float, sos: Array | None = None
