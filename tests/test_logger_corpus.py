@@ -95,9 +95,6 @@ def test_corpus_files_carry_what_they_claim(corpus):
 #: Kinds that do not meet the goal yet, with the cause found (issue 30's owners of that code):
 #: strict, so a fix shows as XPASS and fails until its entry is removed.
 KNOWN_SHORT = {
-    "elliptic": "logger_filters.compensate's zero-phase inverse has an end effect: the "
-                "compensated deflection's error below 20 Hz is 1e-6 m inside the record, 1e-4 m "
-                "over its last second; road error 6.6 mm over the last 5 s (clean 0.6)",
     "gaps": "a gap in the accelerometer alone (0.5 s) is interpolated through the "
             "integrators: up to 210 mm of error over +-5 s around it (6.1 mm band-passed on "
             "its own, sta); a gap in every channel (1 s) splits them, but the piece before it "
