@@ -149,12 +149,15 @@ SINES = [
                               for s, _, _ in SINES])
 def test_compensation_gives_a_pass_band_sine_back(stage, freqs, amp_tol):
     """A sine in the pass band (at least 2.5 times a high-pass corner, below a low-pass
-    cut-off), through the logger's filter and back: over the middle half of a 60 s record its
-    amplitude is within 0.1 % of the original's (the ripples here are 0.3-1 dB: 3.5-12 %) and
-    its phase within 0.1 deg (uncompensated: degrees to tens of degrees)."""
+    cut-off), through the logger's filter and back: over the last three quarters of a 60 s
+    record, its end included, its amplitude is within 0.1 % of the original's (the ripples
+    here are 0.3-1 dB: 3.5-12 %) and its phase within 0.1 deg (uncompensated: degrees to tens
+    of degrees; a mirror at the record's end instead of its continuation fails the bounds for
+    the elliptic and Chebyshev low-passes). The first quarter is left out: the simulated
+    filter starts from rest, a kink the sine's inverse cannot give back."""
     stages = parse(stage, "x")
     t = np.arange(60000) / FS
-    mid = slice(15000, 45000)
+    mid = slice(15000, 60000)
     raw_off = []
     for f in freqs:
         x = np.sin(2 * np.pi * f * t + 0.3)
