@@ -34,7 +34,8 @@ first sample's value (:func:`apply`). The preprocessing undoes it offline
   never amplifying by more than 1.23. It looks ahead and behind (30 periods of the lowest
   corner until its ringing is below 1e-3): the record is continued past both ends by a
   linear predictor fitted to each end (:func:`_continued`), so that a causal filter's delay
-  is carried on rather than reversed (a mirror left 5 mm at the end of a 10 mm deflection);
+  is carried on rather than reversed (a mirror left 5.7 mm at the end of an 8 mm rms
+  deflection);
   the first and last second are then compensated as well as the interior (low-passes:
   within 1.4 times its error). A high-pass without a zero at z = 1, such as an even-order
   elliptic one, is undone this way too, less well at the ends (up to 3e-3 of the signal).
@@ -330,9 +331,9 @@ def compensate(values: Array, stages: Prefilter, dt: float) -> Array:
 
     Residual at the ends (a band-limited random signal, the logger running before the record
     began; tests/test_logger_filters.py): the error's rms over the first and the last second
-    is 0.8-1.4 times the interior's (elliptic, Chebyshev I/II and ``sos`` low-passes); a
-    zero-phase high-pass (an even-order elliptic at 1 Hz) 10-30 times, up to 3e-3 of the
-    signal's rms.
+    is 0.8-1.4 times the interior's (elliptic, Chebyshev I and ``sos`` low-passes; a
+    Chebyshev II, 1e-7 of the signal's rms inside: 1e-5 at the ends); a zero-phase
+    high-pass (an even-order elliptic at 1 Hz) 10-30 times, up to 3e-3 of the signal's rms.
     """
     from scipy.signal import sosfilt, sosfilt_zi
 
