@@ -368,3 +368,25 @@ def test_compensation_has_no_end_effect(stage, fs):
             ("last", slice(-sec, None)))}
     bound = max(2.0 * rms["inside"], 5e-5)
     assert rms["first"] <= bound and rms["last"] <= bound, rms
+
+
+def test_ac_coupling_undone_on_a_record_begun_mid_stream():
+    """A logger's AC coupling runs before the record begins, so the record's first sample is
+    not 0: the causal inverse starts from rest (not from the steady state for a constant first
+    sample, which through an integrator leaking at f_c / 1000 is a ramp of several times the
+    signal), its offset removed with the mean. A band-limited random signal (1-20 Hz, white
+    noise through scipy's zero-phase Butterworth), the first 5 s of the logger's output
+    dropped: the error's rms is within 5e-3 of the signal's (measured 2e-3: what is left of
+    the offset leaking away), over the first and the last second within 1e-2 (from the steady
+    state: 2.4 times the signal's rms)."""
+    fs = 1000.0
+    stages = parse(AC, "x")
+    band = signal.butter(8, [1.0, 20.0], btype="bandpass", fs=fs, output="sos")
+    x = signal.sosfiltfilt(band, np.random.default_rng(1).standard_normal(45000))
+    x /= x.std()
+    logged = apply(x, stages, 1.0 / fs)[5000:]
+    assert abs(logged[0]) > 0.1  # the filter's state at the record's start is not rest
+    err = compensate(logged, stages, 1.0 / fs) - x[5000:]
+    assert np.sqrt(np.mean(err ** 2)) < 5e-3
+    for part in (slice(0, 1000), slice(-1000, None)):
+        assert np.sqrt(np.mean(err[part] ** 2)) < 1e-2

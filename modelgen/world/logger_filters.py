@@ -24,9 +24,12 @@ first sample's value (:func:`apply`). The preprocessing undoes it offline
   cut-off).
 - ``inverse``: a stage's zeros at z = 1 (every zero of a first-order, Butterworth or Chebyshev I
   high-pass: an AC coupling; the low side of a band-pass), with as many of its poles nearest
-  z = 1, form its high-pass factor, undone by its causal inverse, each integrator made leaky at
-  f_c / 1000, and the mean removed: exact in phase and gain above the leak, causal (no end
-  effect at the record's end), the noise below f_c amplified as the signal is.
+  z = 1, form its high-pass factor, undone by its causal inverse (from rest), each integrator
+  made leaky at f_c / 1000, and the mean removed: exact in phase and gain above the leak,
+  causal (no end effect at the record's end), the noise below f_c amplified as the signal is.
+  The high-pass's state when the record began is unknown: through one integrator an offset
+  (the mean removes it), through two (a 2nd-order high-pass, a band-pass) a ramp as well,
+  left in.
 - ``zero-phase``: what is left of a stage (the rest of a band-pass; ripple: a ``chebyshev1``
   low-pass, an ``elliptic``; a ``chebyshev2``; ``sos``) is inverted in the frequency domain,
   conj(H) T(|H|^2) / |H|^2 with T a smooth step from 0 to 1 through 1/2 at |H|^2 = 1/2
@@ -346,10 +349,15 @@ def compensate(values: Array, stages: Prefilter, dt: float) -> Array:
         hp, rest = _split(design((s,), dt), dt)
         if hp is not None:
             inv = _leaky_inverse(hp, dt, min(s.cutoff_hz) if s.cutoff_hz else None)
-            out = sosfilt(inv, out, zi=sosfilt_zi(inv) * out[0])[0]
-            # its 0 Hz is lost for good, and the inverse's start (the high-pass's unknown
-            # state when the record began) leaves an offset (slowly leaking away): the mean
-            # is removed (a least-squares line would also take the long waves' share)
+            # from rest: the steady state for a constant first sample would be that sample
+            # through m integrators (1e6 times it at f_c / 1000), a ramp of several times
+            # the signal when the logger's high-pass was running before the record began
+            out = sosfilt(inv, out)
+            # its 0 Hz is lost for good, and the high-pass's unknown state when the record
+            # began comes back through the m integrators as an offset (slowly leaking away)
+            # for m = 1, which the mean removes; for m > 1 also a ramp (degree m - 1), left
+            # in: a least-squares line would take the long waves' share (a 0.1-30 Hz
+            # band-pass at 18 km/h: akf-rts 1.4 times the plain channel's error)
             out = out - np.mean(out)
         if rest is not None:
             rests.append(rest)
