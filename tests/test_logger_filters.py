@@ -149,12 +149,15 @@ SINES = [
                               for s, _, _ in SINES])
 def test_compensation_gives_a_pass_band_sine_back(stage, freqs, amp_tol):
     """A sine in the pass band (at least 2.5 times a high-pass corner, below a low-pass
-    cut-off), through the logger's filter and back: over the middle half of a 60 s record its
-    amplitude is within 0.1 % of the original's (the ripples here are 0.3-1 dB: 3.5-12 %) and
-    its phase within 0.1 deg (uncompensated: degrees to tens of degrees)."""
+    cut-off), through the logger's filter and back: over the last three quarters of a 60 s
+    record, its end included, its amplitude is within 0.1 % of the original's (the ripples
+    here are 0.3-1 dB: 3.5-12 %) and its phase within 0.1 deg (uncompensated: degrees to tens
+    of degrees; a mirror at the record's end instead of its continuation fails the bounds for
+    the elliptic and Chebyshev low-passes). The first quarter is left out: the simulated
+    filter starts from rest, a kink the sine's inverse cannot give back."""
     stages = parse(stage, "x")
     t = np.arange(60000) / FS
-    mid = slice(15000, 45000)
+    mid = slice(15000, 60000)
     raw_off = []
     for f in freqs:
         x = np.sin(2 * np.pi * f * t + 0.3)
@@ -327,3 +330,63 @@ def test_the_causal_chain_refuses_a_prefiltered_channel_in_one_line(tmp_path, ca
     assert len(err.splitlines()) == 1 and "acc_body_wheel_mps2" in err, err
     assert "pre-filtered" in err and "offline" in err, err
     assert not out.exists()
+
+
+END_STAGES = [
+    ({**ELLIPTIC, "cutoff_hz": 60.0}, FS),  # the corpus's anti-alias filter
+    (ELLIPTIC, FS),
+    ({"type": "chebyshev1", "order": 5, "cutoff_hz": 30.0, "ripple_db": 1.0}, FS),
+    ({"type": "chebyshev2", "order": 6, "cutoff_hz": 40.0, "attenuation_db": 50.0}, FS),
+    ({"sos": signal.ellip(3, 0.3, 40.0, 25.0, fs=500.0, output="sos").tolist(),
+      "rate_hz": 500.0}, 500.0),
+]
+
+
+@pytest.mark.parametrize(("stage", "fs"), END_STAGES,
+                         ids=["elliptic-60", "elliptic-20", "chebyshev1", "chebyshev2", "sos"])
+def test_compensation_has_no_end_effect(stage, fs):
+    """The record's ends are compensated as well as its inside: a band-limited random signal
+    (white noise low-passed zero-phase by scipy to 0.4 of the filter's half-power corner),
+    through a logger that was running before the record began (its first 5 s dropped), back:
+    the error's rms over the first and over the last second is within twice the interior's
+    (measured: 0.8-1.4 times), or within 5e-5 of the signal's rms where the interior is better
+    than that (the Chebyshev II: 1e-7 inside, 1e-5 at the end). A mirror at the ends (the
+    former continuation) leaves 0.3-1.4 % of the signal's rms in the first second and
+    0.1-4 % in the last: a causal filter's delay, reversed."""
+    stages = parse(stage, "x")
+    dt = 1.0 / fs
+    _, hi = half_power_band(stages, dt)
+    rng = np.random.default_rng(7)
+    band = signal.butter(8, 0.4 * hi, fs=fs, output="sos")
+    x = signal.sosfiltfilt(band, rng.standard_normal(int(35 * fs)))
+    x /= x.std()
+    logged = apply(x, stages, dt)
+    skip, sec = int(5 * fs), int(fs)
+    err = compensate(logged[skip:], stages, dt) - x[skip:]
+    rms = {k: float(np.sqrt(np.mean(err[s] ** 2))) for k, s in
+           (("first", slice(0, sec)), ("inside", slice(5 * sec, -5 * sec)),
+            ("last", slice(-sec, None)))}
+    bound = max(2.0 * rms["inside"], 5e-5)
+    assert rms["first"] <= bound and rms["last"] <= bound, rms
+
+
+def test_ac_coupling_undone_on_a_record_begun_mid_stream():
+    """A logger's AC coupling runs before the record begins, so the record's first sample is
+    not 0: the causal inverse starts from rest (not from the steady state for a constant first
+    sample, which through an integrator leaking at f_c / 1000 is a ramp of several times the
+    signal), its offset removed with the mean. A band-limited random signal (1-20 Hz, white
+    noise through scipy's zero-phase Butterworth), the first 5 s of the logger's output
+    dropped: the error's rms is within 5e-3 of the signal's (measured 2e-3: what is left of
+    the offset leaking away), over the first and the last second within 1e-2 (from the steady
+    state: 2.4 times the signal's rms)."""
+    fs = 1000.0
+    stages = parse(AC, "x")
+    band = signal.butter(8, [1.0, 20.0], btype="bandpass", fs=fs, output="sos")
+    x = signal.sosfiltfilt(band, np.random.default_rng(1).standard_normal(45000))
+    x /= x.std()
+    logged = apply(x, stages, 1.0 / fs)[5000:]
+    assert abs(logged[0]) > 0.1  # the filter's state at the record's start is not rest
+    err = compensate(logged, stages, 1.0 / fs) - x[5000:]
+    assert np.sqrt(np.mean(err ** 2)) < 5e-3
+    for part in (slice(0, 1000), slice(-1000, None)):
+        assert np.sqrt(np.mean(err[part] ** 2)) < 1e-2

@@ -24,16 +24,24 @@ first sample's value (:func:`apply`). The preprocessing undoes it offline
   cut-off).
 - ``inverse``: a stage's zeros at z = 1 (every zero of a first-order, Butterworth or Chebyshev I
   high-pass: an AC coupling; the low side of a band-pass), with as many of its poles nearest
-  z = 1, form its high-pass factor, undone by its causal inverse, each integrator made leaky at
-  f_c / 1000, and the mean removed: exact in phase and gain above the leak, causal (no end
-  effect at the record's end), the noise below f_c amplified as the signal is.
+  z = 1, form its high-pass factor, undone by its causal inverse (from rest), each integrator
+  made leaky at f_c / 1000, and the mean removed: exact in phase and gain above the leak,
+  causal (no end effect at the record's end), the noise below f_c amplified as the signal is.
+  The high-pass's state when the record began is unknown: through one integrator an offset
+  (the mean removes it), through two (a 2nd-order high-pass, a band-pass) a ramp as well,
+  left in.
 - ``zero-phase``: what is left of a stage (the rest of a band-pass; ripple: a ``chebyshev1``
   low-pass, an ``elliptic``; a ``chebyshev2``; ``sos``) is inverted in the frequency domain,
   conj(H) T(|H|^2) / |H|^2 with T a smooth step from 0 to 1 through 1/2 at |H|^2 = 1/2
   (:func:`_target`): zero phase, unit gain (ripple removed, to 1e-4) in the half-power band,
-  never amplifying by more than 1.23. It looks ahead and behind by about a period of the
-  lowest cut-off: within that of the record's ends it is approximate (a high-pass without a
-  zero at z = 1, such as an even-order elliptic one, is undone this way).
+  never amplifying by more than 1.23. It looks ahead and behind (30 periods of the lowest
+  corner until its ringing is below 1e-3): the record is continued past both ends by a
+  linear predictor fitted to each end (:func:`_continued`), so that a causal filter's delay
+  is carried on rather than reversed (a mirror left 5.7 mm at the end of an 8 mm rms
+  deflection);
+  the first and last second are then compensated as well as the interior (low-passes:
+  within 1.4 times its error). A high-pass without a zero at z = 1, such as an even-order
+  elliptic one, is undone this way too, less well at the ends (up to 3e-3 of the signal).
 
 What lies outside the cascade's half-power band [f_lo, f_hi] is lost for good
 (:func:`half_power_band`, :func:`lost_waves`): at speed v, waves longer than v / f_lo (a
@@ -319,9 +327,16 @@ def compensate(values: Array, stages: Prefilter, dt: float) -> Array:
     by its causal inverse with each integrator 1 / (1 - z^-1) made leaky at f_c / 1000
     (:data:`LEAK`), the mean removed (0 Hz is lost; the high-pass's state at the start is
     unknown); what is left (``zero-phase``) is inverted in the frequency domain, all stages'
-    together, over the record mirrored at both ends (three periods of its lowest cut-off, at
-    most the record's length): conj(H) T(|H|^2) / |H|^2, T of :func:`_target` (unit gain and
-    zero phase in its half-power band).
+    together: conj(H) T(|H|^2) / |H|^2, T of :func:`_target` (unit gain and zero phase in
+    its half-power band), over the record continued at both ends by linear prediction
+    (:func:`_continued`, :data:`PAD_PERIODS` periods of the lowest half-power frequency, at
+    most 4 record lengths).
+
+    Residual at the ends (a band-limited random signal, the logger running before the record
+    began; tests/test_logger_filters.py): the error's rms over the first and the last second
+    is 0.8-1.4 times the interior's (elliptic, Chebyshev I and ``sos`` low-passes; a
+    Chebyshev II, 1e-7 of the signal's rms inside: 1e-5 at the ends); a zero-phase
+    high-pass (an even-order elliptic at 1 Hz) 10-30 times, up to 3e-3 of the signal's rms.
     """
     from scipy.signal import sosfilt, sosfilt_zi
 
@@ -334,10 +349,15 @@ def compensate(values: Array, stages: Prefilter, dt: float) -> Array:
         hp, rest = _split(design((s,), dt), dt)
         if hp is not None:
             inv = _leaky_inverse(hp, dt, min(s.cutoff_hz) if s.cutoff_hz else None)
-            out = sosfilt(inv, out, zi=sosfilt_zi(inv) * out[0])[0]
-            # its 0 Hz is lost for good, and the inverse's start (the high-pass's unknown
-            # state when the record began) leaves an offset (slowly leaking away): the mean
-            # is removed (a least-squares line would also take the long waves' share)
+            # from rest: the steady state for a constant first sample would be that sample
+            # through m integrators (1e6 times it at f_c / 1000), a ramp of several times
+            # the signal when the logger's high-pass was running before the record began
+            out = sosfilt(inv, out)
+            # its 0 Hz is lost for good, and the high-pass's unknown state when the record
+            # began comes back through the m integrators as an offset (slowly leaking away)
+            # for m = 1, which the mean removes; for m > 1 also a ramp (degree m - 1), left
+            # in: a least-squares line would take the long waves' share (a 0.1-30 Hz
+            # band-pass at 18 km/h: akf-rts 1.4 times the plain channel's error)
             out = out - np.mean(out)
         if rest is not None:
             rests.append(rest)
@@ -416,22 +436,80 @@ def _target(power: Array) -> Array:
     return (1.0 + q) * p / (p + q)
 
 
+#: The frequency-domain inverse looks this many periods of the cascade's lowest half-power
+#: frequency ahead and behind: its impulse response has decayed below 1e-3 of its peak by
+#: about 30 periods (the smooth step :func:`_target` rings at the corner), so the record is
+#: continued that far at both ends.
+PAD_PERIODS = 30.0
+#: The continuation's linear predictor: its order, and the samples at each end it is fitted
+#: to (in predictor orders).
+AR_ORDER = 20
+AR_FIT = 100
+
+
 def _inverted(x: Array, sos: Array, dt: float, f_low: float) -> Array:
+    """The frequency-domain inverse conj(H) T(|H|^2) / |H|^2 of ``sos`` applied to ``x`` (N,),
+    over the record continued at both ends by linear prediction (:func:`_continued`)."""
     from scipy.fft import irfft, next_fast_len, rfft, rfftfreq
     from scipy.signal import sosfreqz
 
     n = len(x)
-    pad = int(min(n - 1, np.ceil(3.0 / (f_low * dt))))
-    # a mirror, not a point reflection: a point reflection shifts the extension's mean by
-    # twice the end value, a step whose in-band part the inverted high-pass integrates
-    head = x[pad:0:-1]
-    tail = x[-2:-pad - 2:-1]
-    ext = np.concatenate([head, x, tail])
+    # beyond a few record lengths the continuation has died out into the mean
+    pad = int(min(np.ceil(PAD_PERIODS / (f_low * dt)), 4 * n))
+    head, tail = _continued(x[::-1], pad)[::-1], _continued(x, pad)
+    # the mean taken out and put back through the inverse's gain at 0 Hz (real: a real
+    # filter's H(1) is real), so that the zeros the FFT pads with meet no step
+    level = float(np.mean(x))
+    ext = np.concatenate([head, x, tail]) - level
     nfft = next_fast_len(len(ext), real=True)
     _, h = sosfreqz(sos, worN=rfftfreq(nfft, dt), fs=1.0 / dt)
     power = np.abs(h) ** 2
     factor = np.conj(h) * _target(power) / np.maximum(power, np.finfo(float).tiny)
-    return irfft(rfft(ext, nfft) * factor, nfft)[pad:pad + n]
+    out = irfft(rfft(ext, nfft) * factor, nfft)[pad:pad + n]
+    return out + level * float(np.real(factor[0]))
+
+
+def _continued(x: Array, pad: int) -> Array:
+    """``pad`` samples continuing ``x`` (N,) past its last one: (pad,).
+
+    A causal filter delays the signal: its inverse needs the filtered record beyond the end,
+    which a mirror cannot give (a mirror reverses the delay: an error of about twice the
+    delay times the slope: 5.7 mm at the end of a deflection of 8 mm rms behind a 60 Hz
+    elliptic). The
+    continuation is the least-squares linear predictor of order :data:`AR_ORDER`, fitted to
+    the last ``AR_FIT * AR_ORDER`` samples (their mean removed; roots outside the unit circle
+    reflected into it, the same spectrum without growth), run on past the end: it carries
+    the end's value, slope and curvature and the band-limited signal's oscillation. It is
+    faded out into the mean over the last two thirds of ``pad`` (what a root on the unit
+    circle keeps oscillating ends before the FFT's zeros). A record too short for the fit
+    (fewer than 4 orders), or one with a sample not finite, is mirrored instead.
+    """
+    from scipy.signal import lfilter, lfiltic
+
+    p = AR_ORDER
+    seg = x[-min(len(x), AR_FIT * p):]
+    if len(seg) < 4 * p or not np.all(np.isfinite(seg)):
+        if len(x) < 2:
+            return np.full(pad, x[-1])
+        # the record mirrored about its last sample, repeated as often as pad needs
+        idx = np.abs((len(x) - 2 - np.arange(pad)) % (2 * len(x) - 2) - (len(x) - 1))
+        return x[len(x) - 1 - idx]
+    mean = float(np.mean(seg))
+    s = seg - mean
+    lagged = np.column_stack([s[p - k - 1:len(s) - k - 1] for k in range(p)])
+    coef = np.linalg.lstsq(lagged, s[p:], rcond=None)[0]
+    roots = np.roots(np.concatenate([[1.0], -coef]))
+    outside = np.abs(roots) > 1.0
+    if np.any(outside):
+        roots[outside] = 1.0 / np.conj(roots[outside])  # the same spectrum, not growing
+        coef = -np.real(np.poly(roots))[1:]
+    den = np.concatenate([[1.0], -coef])
+    zi = lfiltic([1.0], den, s[::-1][:p])
+    ahead = lfilter([1.0], den, np.zeros(pad), zi=zi)[0]
+    fade = np.ones(pad)
+    k = pad // 3
+    fade[k:] = 0.5 * (1.0 + np.cos(np.pi * np.arange(pad - k) / (pad - k)))
+    return ahead * fade + mean
 
 
 def half_power_band(stages: Prefilter, dt: float, sos: Array | None = None
