@@ -256,7 +256,7 @@ unit = "mm"
 def test_batch_equals_estimate_on_a_logger_file(tmp_path, caplog):
     """A logger's own layout (time in ms, speed in km/h, heights in mm) read through the
     sensor file: ``batch --sensors`` loads it whole through load_recording and writes
-    ``estimate --sensors``'s file byte for byte; a standstill the recording cut out as gaps
+    ``estimate --sensors``'s file byte for byte; a standstill the recording marks not valid
     gets the warning line in both."""
     toml = tmp_path / "logger.toml"
     toml.write_text(QC_LOGGER, encoding="utf-8")
@@ -286,7 +286,7 @@ def test_batch_equals_estimate_on_a_logger_file(tmp_path, caplog):
         assert ours.read_bytes() == expected.read_bytes()
         assert "\n# recording: {" in expected.read_text()
         if source is stopped:
-            assert len(warned) == 1 and "1 standstill stretch(es) cut out as gaps" in warned[0]
+            assert len(warned) == 1 and "1 standstill stretch(es) marked not valid" in warned[0]
             assert report.warnings and "standstill" in report.warnings[0][1]
         else:
             assert warned == [] and report.warnings == []

@@ -103,9 +103,6 @@ KNOWN_SHORT = {
             "its own, sta); a gap in every channel (1 s) splits them, but the piece before it "
             "ends with up to 16 mm of error in its last second (0.94 mm sta, 1.30 akf-rts, on "
             "its own), rows marked valid",
-    "standstill": "the standstill made a gap: the integrations stop and restart at its ends "
-                  "(-13 to -28 mm over the last 2 s before it); the same drive read with its "
-                  "standstill left in (the clean file) scores 0.42 mm",
 }
 
 

@@ -506,9 +506,11 @@ def test_a_tilted_three_axis_unit_gives_the_vertical(tmp_path):
     assert abs(info["tilt_deg"] - tilt) < 0.5
 
 
-def test_a_standstill_is_cut_out_not_fatal(tmp_path):
-    """A 10 Hz speed that stops for 3 s: those samples become gaps in the channel (recorded),
-    the rest of the channel is as written."""
+def test_a_standstill_is_recorded_not_fatal(tmp_path):
+    """A 10 Hz speed that stops for 3 s: the stop is recorded (its rows found by
+    standstill_rows, which the estimates mark not valid), the channel is as written."""
+    from modelgen.world.standstill import standstill_rows
+
     t = np.arange(6000) * 2e-3
     v = np.where((t > 4.0) & (t < 7.0), 0.0, 10.0)
     speed = [repr(float(x)) if k % 50 == 0 else "" for k, x in enumerate(v)]
@@ -518,9 +520,9 @@ def test_a_standstill_is_cut_out_not_fatal(tmp_path):
     (stop,) = meas.metadata["recording"]["standstill"]["intervals"]
     x = meas.channels["acc_body_wheel_mps2"]
     assert 3.8 < stop["start_s"] < 4.2 and 6.8 < stop["end_s"] < 7.2
-    cut = np.isnan(x)
-    np.testing.assert_array_equal(np.flatnonzero(cut), np.arange(stop["first"], stop["end"]))
-    np.testing.assert_array_equal(x[~cut], acc[~cut])
+    np.testing.assert_array_equal(np.flatnonzero(standstill_rows(meas)),
+                                  np.arange(stop["first"], stop["end"]))
+    np.testing.assert_array_equal(x, acc)
 
 
 def test_a_modelgen_file_with_rounded_stamps_is_accepted(tmp_path):

@@ -1,4 +1,4 @@
-"""Standstill stretches are cut out of a drive, not fatal: intervals, gaps, estimates."""
+"""Standstill stretches are kept and marked not valid, not fatal: intervals, validity, estimates."""
 
 from __future__ import annotations
 
@@ -14,7 +14,12 @@ from modelgen.estimation.baselines import run_baseline
 from modelgen.estimation.observer import Observer
 from modelgen.world.scenarios import scenario
 from modelgen.world.speed_profiles import SpeedProfile
-from modelgen.world.standstill import BELOW_MPS, mark_standstill, standstill_intervals
+from modelgen.world.standstill import (
+    BELOW_MPS,
+    mark_standstill,
+    standstill_intervals,
+    standstill_rows,
+)
 
 #: The simulator needs a speed > 0: the profile crawls at 1 mm/s (5 mm in 5 s, nothing of a
 #: road), and the measurement is then given the speed 0 a logger would write there.
@@ -90,7 +95,7 @@ def _drive(where: str, sensors: str):
     return replace(m, speed=v, distance=d)
 
 
-def test_mark_standstill_makes_gaps_and_records_them():
+def test_mark_standstill_keeps_the_signals_and_records_the_stretch():
     m = _drive("middle", "paper")
     marked, record = mark_standstill(m)
     (iv,) = record["intervals"]
@@ -99,15 +104,22 @@ def test_mark_standstill_makes_gaps_and_records_them():
     # accelerates from 25 s: above 0.5 m/s after 25.25 s.
     assert iv["start_s"] == pytest.approx(19.75, abs=0.01)
     assert iv["end_s"] == pytest.approx(25.25, abs=0.01)
+    assert iv["last_s"] == pytest.approx(m.time[iv["end"] - 1])
     assert iv["end_m"] - iv["start_m"] == pytest.approx(0.125, abs=0.01)  # 2 x v^2 / (2 a)
     assert record["samples"] == iv["end"] - iv["first"]
-    for name, values in marked.channels.items():
-        assert np.isnan(values[cut]).all(), name
-        np.testing.assert_array_equal(np.delete(values, np.r_[cut]),
-                                      np.delete(m.channels[name], np.r_[cut]))
+    for name, values in marked.channels.items():  # the body is still measured at a stop
+        assert values is m.channels[name], name
     assert marked.speed is m.speed and marked.distance is m.distance
     assert marked.metadata["standstill"] == record
-    marked.validate(gaps=True)
+    rows = standstill_rows(marked)
+    np.testing.assert_array_equal(np.flatnonzero(rows), np.arange(len(m))[cut])
+    # found by time: a piece of the drive finds its own part of the stretch
+    piece = replace(marked, time=m.time[iv["first"] + 5:], distance=m.distance[iv["first"] + 5:],
+                    speed=m.speed[iv["first"] + 5:],
+                    channels={n: v[iv["first"] + 5:] for n, v in m.channels.items()})
+    assert np.flatnonzero(standstill_rows(piece)).tolist() == list(range(iv["end"] -
+                                                                          iv["first"] - 5))
+    assert standstill_rows(m) is None
     moving = replace(m, speed=np.full(len(m), 20.0))
     same, empty = mark_standstill(moving)
     assert empty["intervals"] == [] and empty["samples"] == 0 and same is moving
@@ -132,22 +144,18 @@ def test_estimates_across_a_standstill(where, suite, tmp_path):
     cut = np.zeros(len(m), dtype=bool)
     cut[iv["first"]:iv["end"]] = True
     obs = Observer(m.vehicle, method="smo1", scheme="implicit")
-    ratios = []
     for run in (obs.run, lambda x: run_baseline("akf-rts", x)):
         est, ref = run(marked), run(m)
-        assert np.isfinite(est.u).all()
-        assert not est.valid[cut].any()
-        # Valid everywhere else but in the half second after (the observers' settling after
-        # their restart: 100 samples at 200 Hz).
-        settle = np.zeros(len(m), dtype=bool)
-        settle[iv["end"]:iv["end"] + 100] = True
-        assert est.valid[~cut & ~settle].all()
-        ratios.append(_rms(est, marked) / _rms(ref, m))
-        # The moving parts against the truth: no worse than 1.5x the same estimator on the
-        # same drive unmarked (the simulator's crawl, which these estimators take as driving;
-        # measured 0.83-1.43x: the integrations split at the standstill lose the long waves
-        # of the braking and starting metres).
-        assert ratios[-1] < 1.5
+        # The signals run through the stop: the estimate is the unmarked drive's, bit for bit,
+        # with exactly the standstill's rows marked not valid (and recorded in its gaps).
+        np.testing.assert_array_equal(est.u, ref.u)
+        np.testing.assert_array_equal(est.valid, ~cut)
+        assert ref.valid is None or ref.valid.all()
+        gaps = est.metadata["gaps"]
+        assert gaps["standstill_samples"] == cut.sum()
+        assert gaps["invalid_runs"] == [[iv["first"], iv["end"]]]
+        # the moving parts against the truth: the unmarked drive's accuracy
+        assert _rms(est, marked) == pytest.approx(_rms(ref, m), rel=1e-9)
 
 
 @pytest.mark.parametrize("gap_s, factor", [(0.1, 1.2), (2.0, 1.6)])

@@ -122,6 +122,26 @@ def with_invalid_runs(metadata: dict[str, Any], valid: Any) -> dict[str, Any]:
                                  "invalid_runs": [[int(a), int(b)] for a, b in runs]}}
 
 
+def standstill_marked(valid: Any, metadata: dict[str, Any], measurement: Any
+                      ) -> tuple[NDArray[np.bool_] | None, dict[str, Any]]:
+    """An estimate's ``valid`` (N,) and ``metadata`` with the measurement's standstill rows
+    (:func:`modelgen.world.standstill.standstill_rows`) marked not valid: the signals run
+    through a stop, the road under a standing wheel is not estimated. The ``gaps`` record
+    then counts them (``standstill_samples``) and lists every run not valid
+    (``invalid_runs``). Unchanged when the measurement records no standstill."""
+    from modelgen.world.standstill import standstill_rows
+
+    still = standstill_rows(measurement)
+    if still is None or not still.any():
+        return valid, metadata
+    ok = np.ones(still.size, dtype=bool) if valid is None else np.array(valid, dtype=bool)
+    ok &= ~still
+    record = dict(metadata.get("gaps") or {})
+    record.update(standstill_samples=int(still.sum()), invalid_samples=int((~ok).sum()),
+                  invalid_runs=[[int(a), int(b)] for a, b in _runs(~ok)])
+    return ok, {**metadata, "gaps": record}
+
+
 def valid_from_record(record: Any, samples: int) -> NDArray[np.bool_] | None:
     """The per-sample validity (N,) of an estimate from its ``gaps`` metadata (its
     ``invalid_runs``), None when the record has none (no gaps, or a file written before the
@@ -332,7 +352,7 @@ def drive_warning(where: str, metadata: Any, distance: Any, dt: float,
     stood = recording.get("standstill") if isinstance(recording, dict) else None
     if isinstance(stood, dict) and stood.get("intervals"):
         spans = stood["intervals"]
-        parts.append(f"{len(spans)} standstill stretch(es) cut out as gaps, "
+        parts.append(f"{len(spans)} standstill stretch(es) marked not valid, "
                      f"{stood.get('samples', 0)} samples ("
                      + ", ".join(f"{s['start_s']:g}-{s['end_s']:g} s" for s in spans[:5])
                      + (", ..." if len(spans) > 5 else "") + ")")

@@ -34,6 +34,7 @@ from modelgen.estimation.gaps import (
     gap_plan,
     prediction,
     run_bridged,
+    standstill_marked,
 )
 from modelgen.estimation.latency import advance_stream, advanced, aligned, latency_s
 from modelgen.estimation.noise import estimated_sigmas
@@ -701,6 +702,7 @@ class Observer:
             valid = gaps.valid
             meta["gaps"] = {**gaps.record(measurement.dt), "max_gap_s": self.max_gap_s,
                             "bridge": self.bridge}
+        valid, meta = standstill_marked(valid, meta, measurement)
         return Estimate(self.model.name, self.method, self.scheme, measurement.time,
                         measurement.distance, X, groups["zeta"], u, groups["q_hat"],
                         groups["qd_hat"], {k: groups[k] for k in ("residual", "w_hat",

@@ -1,22 +1,23 @@
-"""Standstill: the stretches where the vehicle stands or crawls are cut out of a drive.
+"""Standstill: the stretches where the vehicle stands or crawls, kept but marked not valid.
 
 Below a crawl the measured motion no longer carries the road. The road excites the body and
 wheel at speed / wavelength: at 0.5 m/s the shortest wave the estimates report (0.5 m, the
 0.5-50 m band) arrives at 1 Hz, and a 1 mm amplitude of it accelerates the wheel by
 (2 pi 1 Hz)^2 x 1 mm = 0.04 m/s^2, twice an accelerometer's 0.02 m/s^2 noise; longer waves
-and slower speeds fall under the noise with the square of the frequency. The observers'
-gains are designed for the drive's speed (the unknown input's rate scales with it), and the
-integrators' high-pass sits at (drive speed) / 250 m: a stretch at a small fraction of the
-drive's speed sees neither assumption hold. Where the vehicle stands, the distance does not
-advance, so the profile as a function of distance folds onto one point.
+and slower speeds fall under the noise with the square of the frequency. Where the vehicle
+stands, the distance does not advance, so the profile as a function of distance folds onto
+one point: no road is estimated there.
 
-So such stretches become gaps (:func:`mark_standstill`): every sensor channel is NaN there,
-speed and distance stay as they are (finite), and the gap machinery
-(:mod:`modelgen.estimation.gaps`, docs/robustness.md) restarts the observers after each
-stretch and marks the stretch (and the settling after it) not valid. ``below_mps`` =
-:data:`BELOW_MPS` follows from the noise argument above; ``min_s`` = :data:`MIN_S`: a dip
-shorter than a second below 0.5 m/s covers under half a metre, less than the shortest wave
-reported, and cutting it would cost a restart (0.5 s of settling) for nothing.
+The signals are kept (:func:`mark_standstill` only records the stretches): the accelerometers
+still measure the body, the deflection sensors its height over the wheel, and the
+integrations and the observers run through the stop as through the drive. Cut out as a gap
+instead, the integrations stopped and restarted at its ends and left 13-28 mm of error over
+the 2 s before it (the logger corpus's ``standstill`` drive: 4.1x the clean file's band-passed
+error, against 1.0x kept). Every estimate marks the stretch's rows not valid
+(:func:`standstill_rows`, read by the observers and the baselines), so iri and batch skip them
+as they skip a gap. ``below_mps`` = :data:`BELOW_MPS` follows from the noise argument above;
+``min_s`` = :data:`MIN_S`: a dip shorter than a second below 0.5 m/s covers under half a
+metre, less than the shortest wave reported.
 """
 
 from __future__ import annotations
@@ -80,7 +81,10 @@ def standstill_intervals(time_s: Array, speed_mps: Array, *, below_mps: float = 
 
 def mark_standstill(meas: Any, *, below_mps: float = BELOW_MPS, min_s: float = MIN_S
                     ) -> tuple[Any, dict[str, Any]]:
-    """A copy of ``meas`` whose standstill stretches are gaps, and the record of them.
+    """A copy of ``meas`` that records its standstill stretches, and the record of them.
+
+    The signals stay as they are (module doc); the estimates mark the recorded rows not
+    valid (:func:`standstill_rows`).
 
     Parameters
     ----------
@@ -90,11 +94,12 @@ def mark_standstill(meas: Any, *, below_mps: float = BELOW_MPS, min_s: float = M
     Returns
     -------
     Measurement
-        Sensor channels NaN in every interval (the truth, time, speed and distance as they
-        are); ``metadata["standstill"]`` is the record. The same object when nothing stands.
+        The channels, truth, time, speed and distance as they are; ``metadata["standstill"]``
+        is the record. The same object when nothing stands.
     record : dict
         ``below_mps``, ``min_s``, ``intervals`` (list of ``{"first", "end"`` samples,
-        ``"start_s", "end_s", "start_m", "end_m"}``), ``samples`` (how many are cut) and
+        ``"start_s"`` (first sample), ``"last_s"`` (last sample), ``"end_s"`` (the sample
+        after, or the last), ``"start_m", "end_m"}``), ``samples`` (how many stand) and
         ``share`` (of the drive).
 
     Raises
@@ -112,6 +117,7 @@ def mark_standstill(meas: Any, *, below_mps: float = BELOW_MPS, min_s: float = M
     record = {"below_mps": below_mps, "min_s": min_s, "samples": int(cut.sum()),
               "share": round(float(cut.mean()), 6),
               "intervals": [{"first": a, "end": b, "start_s": round(float(t[a]), 9),
+                             "last_s": round(float(t[b - 1]), 9),
                              "end_s": round(float(t[min(b, last)]), 9),
                              "start_m": round(float(d[a]), 6),
                              "end_m": round(float(d[min(b, last)]), 6)} for a, b in spans]}
@@ -121,10 +127,28 @@ def mark_standstill(meas: Any, *, below_mps: float = BELOW_MPS, min_s: float = M
         raise DataError(f"the vehicle stands (speed below {below_mps:g} m/s) for the whole "
                         "drive: there is no road to estimate; check the speed channel and "
                         "its unit")
-    channels = {}
-    for name, values in meas.channels.items():
-        out = np.array(values, dtype=np.float64)
-        out[cut] = np.nan
-        channels[name] = out
-    metadata = {**meas.metadata, "standstill": record}
-    return replace(meas, channels=channels, metadata=metadata), record
+    return replace(meas, metadata={**meas.metadata, "standstill": record}), record
+
+
+def standstill_rows(meas: Any) -> NDArray[np.bool_] | None:
+    """(N,) bool: the samples of ``meas`` inside its recorded standstill stretches
+    (``metadata["standstill"]``, :func:`mark_standstill`), found by time, so that a piece of
+    the drive (a streamed chunk) finds its own; None when nothing is recorded.
+
+    A stretch covers the samples from its ``start_s`` to its ``last_s`` (within half a step);
+    a record without ``last_s`` ends before its ``end_s``.
+    """
+    record = (getattr(meas, "metadata", None) or {}).get("standstill")
+    spans = record.get("intervals") if isinstance(record, dict) else None
+    if not spans:
+        return None
+    t = np.asarray(meas.time, dtype=np.float64)
+    half = 0.5 * float(meas.dt) if t.size > 1 else 0.0
+    rows = np.zeros(t.size, dtype=bool)
+    for span in spans:
+        start = float(span["start_s"]) - half
+        if "last_s" in span:
+            rows |= (t >= start) & (t <= float(span["last_s"]) + half)
+        else:
+            rows |= (t >= start) & (t < float(span["end_s"]) - half)
+    return rows

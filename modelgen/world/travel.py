@@ -4,7 +4,8 @@ The sources, in order: a constant speed (``--speed``), the sensor file's ``[spee
 its unit, the file's ``speed_mps`` (and ``distance_m``) or ``distance_m`` columns, the
 ``[position]`` GPS columns (:func:`modelgen.world.gps_speed.speed_from_positions`); without
 any, the loader says what to add. The distance of a speed is its trapezoid integral from 0.
-Standstill stretches become gaps in every sensor channel (:mod:`modelgen.world.standstill`).
+Standstill stretches are recorded; the estimates mark them not valid
+(:mod:`modelgen.world.standstill`).
 """
 
 from __future__ import annotations
@@ -84,8 +85,8 @@ def finite_speed(v: np.ndarray, column: str, where: str) -> np.ndarray:
 
 
 def cut_standstill(meas: Measurement, record: dict[str, Any], where: str) -> Measurement:
-    """The measurement with its standstill stretches as gaps (:mod:`modelgen.world.standstill`),
-    recorded in ``record`` (the measurement's ``recording``)."""
+    """The measurement with its standstill stretches recorded (the estimates mark them not
+    valid, :mod:`modelgen.world.standstill`), also in ``record`` (its ``recording``)."""
     from modelgen.world.standstill import mark_standstill
 
     try:

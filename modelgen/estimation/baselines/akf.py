@@ -321,7 +321,11 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     BaselineEstimate
         ``u`` (N, n_u) m, ``q_hat``, ``qd_hat`` (N, n_q).
     """
-    from modelgen.estimation.gaps import interpolated, interpolated_measurement
+    from modelgen.estimation.gaps import (
+        interpolated,
+        interpolated_measurement,
+        standstill_marked,
+    )
     from modelgen.estimation.inputs import parameters_of, vehicle_of
     from modelgen.estimation.preprocess import (
         channel_sigmas,
@@ -388,18 +392,18 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     filled = np.flatnonzero(~gone)
     X[gone] = X[filled[np.clip(np.searchsorted(filled, np.flatnonzero(gone)) - 1, 0, None)]]
     name = "akf-rts" if smooth else "akf"
+    meta = {"road_class": rc, "road_model": road_model, "sigmas": sig.tolist(),
+            "model_noise": model_noise, "measurement": used, "riccati": km.riccati,
+            "gaps": {"missing_samples": missing, "bridge": "interpolate",
+                     "held_samples": int(gone.sum())},
+            "sensors": {"verdict": verdict.verdict, "inputs": verdict.inputs,
+                        "channels": list(verdict.channels)},
+            "params": pset.name, "param_values": dict(pset.values)}
+    # a standstill's rows are run through and marked not valid (modelgen.world.standstill)
+    valid, meta = standstill_marked(~lost.any(axis=1) if missing else None, meta, original)
     return BaselineEstimate(name, np.asarray(measurement.time, float),
                             np.asarray(measurement.distance, float), X[:, 2 * n:], model.inputs,
-                            X[:, :n], X[:, n:2 * n],
-                            {"road_class": rc, "road_model": road_model, "sigmas": sig.tolist(),
-                             "model_noise": model_noise, "measurement": used,
-                             "riccati": km.riccati,
-                             "gaps": {"missing_samples": missing, "bridge": "interpolate",
-                                      "held_samples": int(gone.sum())},
-                             "sensors": {"verdict": verdict.verdict, "inputs": verdict.inputs,
-                                         "channels": list(verdict.channels)},
-                             "params": pset.name, "param_values": dict(pset.values)},
-                            model.name, valid=~lost.any(axis=1) if missing else None)
+                            X[:, :n], X[:, n:2 * n], meta, model.name, valid=valid)
 
 
 def _pieces(gone: Array) -> list[tuple[int, int]]:
