@@ -62,6 +62,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from modelgen.errors import DataError
+from modelgen.estimation.gap_fill import filled_from_others
 from modelgen.estimation.gaps import DEFAULT_MAX_GAP_S, interpolated_measurement
 from modelgen.model.parameters import ParameterSet
 from modelgen.model.vehicle import VehicleModel
@@ -612,10 +613,7 @@ def measured_coordinates(meas: Any, model: VehicleModel, params: ParameterSet,
         b = np.column_stack(columns)
         b[lost] = np.nan
         return b
-    Y = np.full((len(meas.time), plan.G.shape[0]), np.nan)
-    for a, b in _pieces(lost.all(axis=1), meas.dt) if lost.any() else [(0, len(meas.time))]:
-        piece = meas if (a, b) == (0, len(meas.time)) else _piece(meas, a, b)
-        Y[a:b] = _combined(piece, plan, [c[a:b] for c in columns], longest_wave_m)
+    Y = _combined(meas, plan, columns, lost, longest_wave_m)
     if lost.any():
         uses = np.abs(plan.G) > 0  # (n_q, n_channels)
         if plan.dynamic is not None:
@@ -644,27 +642,48 @@ def _pieces(gone: NDArray[np.bool_], dt: float) -> list[tuple[int, int]]:
             if b - a >= 3]
 
 
-def _piece(meas: Any, a: int, b: int) -> Any:
-    from dataclasses import replace
+def _combined(meas: Any, plan: Reconstruction, columns: list[Array], lost: NDArray[np.bool_],
+              longest_wave_m: float) -> Array:
+    """y (N, n_q) from the channels (N,) of a plan that is not direct, ``lost`` (N, n_rows)
+    where each was missing (its short gaps interpolated in ``columns``): integrate, combine,
+    zero dynamics.
 
-    return replace(meas, time=meas.time[a:b], distance=meas.distance[a:b],
-                   speed=meas.speed[a:b], channels={n: v[a:b] for n, v in meas.channels.items()})
-
-
-def _combined(meas: Any, plan: Reconstruction, columns: list[Array], longest_wave_m: float
-              ) -> Array:
-    """y from the channels of a plan that is not direct: integrate, combine, zero dynamics."""
+    An integrated channel is integrated piece by piece between its own long gaps
+    (:func:`long_gaps`), each piece at its own mean speed: interpolated through the
+    integrators, a gap's end values would be held across it and integrated twice (the
+    :data:`SPLIT_GAP_S` note). The zero dynamics run piece by piece between the long gaps of
+    any channel, each from its own quasi-static start. The rows of a long gap are left to the
+    caller (NaN where a coordinate uses the channel)."""
+    n = len(meas.time)
     b = np.column_stack(columns)
-    dt, speed = meas.dt, float(np.mean(meas.speed))
-    integrated = [k for k, flag in enumerate(plan.integrated) if flag]
     raw = b.copy()
-    if integrated:
-        b[:, integrated] = integrate_twice(b[:, integrated], dt, speed, longest_wave_m)
+    dt, speed = meas.dt, float(np.mean(meas.speed))
+    split = lost.copy()  # where each channel's integration is split (its long gaps)
+    for k, flag in enumerate(plan.integrated):
+        gap = long_gaps(lost[:, k], dt) if flag else None
+        if gap is not None and gap.any():
+            # filled from the other channels where they determine it (gap_fill), else split
+            b[:, k], filled, _ = filled_from_others(raw, lost, gap, plan.integrated, k, dt,
+                                                    speed / SHORTEST_WAVE)
+            split[:, k] &= ~filled
+    for k, flag in enumerate(plan.integrated):
+        if not flag:
+            continue
+        col = np.zeros(n)  # a long gap's rows: 0 here, NaN in y (caller)
+        for a, e in _pieces(split[:, k], dt) if split[:, k].any() else [(0, n)]:
+            col[a:e] = integrate_twice(b[a:e, k], dt, float(np.mean(meas.speed[a:e])),
+                                       longest_wave_m)
+        b[:, k] = col
     Y = b @ plan.G.T
     if plan.dynamic is not None:
-        acc = [plan.channels.index(n) for n in plan.dynamic.acceleration_rows]
-        Y[:, list(plan.dynamic.unknown)] = _integrate_zero_dynamics(
-            plan.dynamic, Y, raw[:, acc], dt, speed, longest_wave_m)
+        acc = [plan.channels.index(c) for c in plan.dynamic.acceleration_rows]
+        unknown = list(plan.dynamic.unknown)
+        gone = lost.any(axis=1)
+        Y[:, unknown] = 0.0
+        for a, e in _pieces(gone, dt) if gone.any() else [(0, n)]:
+            Y[a:e, unknown] = _integrate_zero_dynamics(
+                plan.dynamic, Y[a:e], raw[a:e][:, acc], dt, float(np.mean(meas.speed[a:e])),
+                longest_wave_m)
     return Y
 
 

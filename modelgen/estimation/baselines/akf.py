@@ -346,6 +346,9 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     # stopped) splits the drive: each piece is filtered on its own (below); shorter gaps are
     # interpolated between their ends, as the observers' default offline bridge does.
     gone = long_gaps(lost.all(axis=1), measurement.dt)
+    # a long gap in any channel splits that channel's integrations (preprocess): y is then
+    # made from the gapped measurement, its missing coordinates interpolated
+    split = any(long_gaps(col, measurement.dt).any() for col in lost.T)
     original = measurement
     if missing:
         measurement = interpolated_measurement(measurement)
@@ -365,9 +368,9 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     if plan is not None and plan.dynamic is None:
         # With long gaps, the coordinates of the gapped measurement (its integrations split
         # at them; shorter gaps interpolated in y).
-        Y = measured_coordinates(original if gone.any() else measurement, model, pset,
+        Y = measured_coordinates(original if split else measurement, model, pset,
                                  plan=plan)
-        if gone.any():
+        if split:
             Y = interpolated(Y)
         sig = measurement_sigmas(measurement, model, pset, sigmas, plan=plan)
         rows, used = None, "coordinates"
