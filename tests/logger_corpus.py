@@ -605,6 +605,11 @@ def _invalid_rows(table: Any) -> np.ndarray:
     return bad
 
 
+#: The length (m) over which the error next to a stated gap gives the level it is bridged
+#: from (:func:`score`): the shortest wave scored.
+BRIDGE_END_M = 0.5
+
+
 def score(estimate_csv: str | Path, clean_csv: str | Path, axis: str = "distance") -> Any:
     """The band-passed (0.5-50 m) accuracy of an estimate file against a clean file's true road.
 
@@ -652,9 +657,19 @@ def score(estimate_csv: str | Path, clean_csv: str | Path, axis: str = "distance
     bad = invalid[nearest]
     if bad.any() and not bad.all():
         # the error across a stated gap: bridged linearly from its ends (no step, whatever
-        # level the estimate restarts at)
+        # level the estimate restarts at); an end's level is the error's mean over the
+        # shortest wave scored (0.5 m) next to it, not its last sample, whose share of the
+        # error below 0.5 m (a few mm, out of the band) would be held across the bridge
         err, k = est - ref, np.arange(grid.size)
-        bridged = np.column_stack([np.interp(k, k[~bad], e[~bad]) for e in err.T])
+        width = max(int(round(BRIDGE_END_M / step)), 1)
+        good = np.flatnonzero(~bad)
+        level = np.empty_like(err)
+        for j, e in enumerate(err.T):
+            c = np.cumsum(np.concatenate([[0.0], e[good]]))
+            lo = np.clip(np.arange(good.size) - width // 2, 0, good.size)
+            hi = np.clip(lo + width, 0, good.size)
+            level[good, j] = (c[hi] - c[lo]) / (hi - lo)
+        bridged = np.column_stack([np.interp(k, good, lv[good]) for lv in level.T])
         est = ref + np.where(bad[:, None], bridged, err)
     meas = SimpleNamespace(time=grid / v, speed=np.full(grid.size, v), metadata={})
     return accuracy(est, meas, truth_u=ref, wheels=wheels, plates=[])

@@ -98,11 +98,6 @@ KNOWN_SHORT = {
     "elliptic": "logger_filters.compensate's zero-phase inverse has an end effect: the "
                 "compensated deflection's error below 20 Hz is 1e-6 m inside the record, 1e-4 m "
                 "over its last second; road error 6.6 mm over the last 5 s (clean 0.6)",
-    "gaps": "a gap in the accelerometer alone (0.5 s) is interpolated through the "
-            "integrators: up to 210 mm of error over +-5 s around it (6.1 mm band-passed on "
-            "its own, sta); a gap in every channel (1 s) splits them, but the piece before it "
-            "ends with up to 16 mm of error in its last second (0.94 mm sta, 1.30 akf-rts, on "
-            "its own), rows marked valid",
 }
 
 

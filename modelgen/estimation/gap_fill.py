@@ -13,9 +13,10 @@ the vehicle's parameters are not needed, and a model that is off does not bias t
 Integrated twice, the filled acceleration carries the velocity and height of the body
 across the gap: interpolated linearly instead, the gap's end values are held across it
 (0.5 s of a body accelerometer on a class C road: up to 210 mm over +-5 s around it); split
-at it, each piece's long-wave trend is undetermined at its ends (several mm over the seconds
-next to it). The rows stay marked missing (the estimate does not count them valid): the fill
-is a bridge for the integrators, not a measurement.
+at it, each piece's long-wave trend is undetermined at its ends. Filled, the logger corpus's
+0.5 s gap scores as the clean drive there (0.12 mm band-passed over the 2 s around it, clean
+0.10 mm, sta-implicit): the filled rows are data, valid, as rows whose coordinates the other
+channels determine (their y is not missing).
 
 A fit that explains less than :data:`MIN_EXPLAINED` of the channel's variance (channels that
 do not see the coordinate's zero dynamics) fills nothing: the integration is then split at the
@@ -29,10 +30,11 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 #: The share of the channel's variance the fit must explain to fill a gap. The quarter car's
-#: body accelerometer from its deflection sensor explains 0.988 at 1 kHz on a class C road at
-#: 36 km/h (the rest is mostly the accelerometer's own 0.02 m/s^2 noise, which no fit
-#: predicts); a channel unrelated to the others explains about 0.
-MIN_EXPLAINED = 0.95
+#: body accelerometer from its deflection sensor explains 0.9994 at 1 kHz on a class C road
+#: at 36 km/h (the rest is the accelerometer's own 0.02 m/s^2 noise, which no fit predicts;
+#: 0.988 with the derivatives low-passed at 20 Hz only, which cuts the wheel hop's share); a
+#: channel unrelated to the others explains about 0.
+MIN_EXPLAINED = 0.98
 
 
 def filled_from_others(values: Array, lost: NDArray[np.bool_], gap: NDArray[np.bool_],
@@ -48,7 +50,8 @@ def filled_from_others(values: Array, lost: NDArray[np.bool_], gap: NDArray[np.b
     integrated : (n,) whether each channel is an acceleration (used by value only).
     k : int, the channel to fill.
     dt : float, s.
-    cutoff_hz : float, Hz: the low-pass of the derivatives (below the Nyquist frequency).
+    cutoff_hz : float, Hz: the lowest low-pass of the derivatives tried (the fit takes the
+        best of it and four octaves above, below 0.4 / dt).
 
     Returns
     -------
@@ -64,27 +67,36 @@ def filled_from_others(values: Array, lost: NDArray[np.bool_], gap: NDArray[np.b
     others = [j for j in range(values.shape[1]) if j != k]
     if not others or n_rows < 30:
         return out, none, 0.0
-    sos = butter(4, min(cutoff_hz, 0.4 / dt), fs=1.0 / dt, output="sos")
-    features = [np.ones(n_rows)]
-    for j in others:
-        v = values[:, j]
-        if integrated[j]:
-            features.append(v)
-            continue
-        smooth = sosfiltfilt(sos, v)
-        rate = np.gradient(smooth, dt)
-        features += [v, rate, np.gradient(rate, dt)]
-    F = np.column_stack(features)
     seen = ~lost[:, others].any(axis=1)
     train = seen & ~lost[:, k]
     target = gap & seen
-    if train.sum() < 10 * F.shape[1] or not target.any():
+    if not target.any():
         return out, none, 0.0
-    scale = np.maximum(np.abs(F[train]).max(axis=0), 1e-300)  # columns of unlike units
-    coef, *_ = np.linalg.lstsq(F[train] / scale, out[train], rcond=None)
-    fit = (F / scale) @ coef
-    var = float(np.var(out[train]))
-    explained = 1.0 - float(np.var(out[train] - fit[train])) / var if var > 0 else 0.0
+    var = float(np.var(out[train])) if train.any() else 0.0
+    best = None
+    # the derivatives' low-pass: the fit's own choice among octaves above the shortest
+    # wave's frequency (too low cuts the body's response to the wheel hop, too high lets
+    # the differentiated sensor noise in)
+    for f in sorted({min(cutoff_hz * 2.0 ** i, 0.4 / dt) for i in range(5)}):
+        sos = butter(4, f, fs=1.0 / dt, output="sos")
+        features = [np.ones(n_rows)]
+        for j in others:
+            v = values[:, j]
+            if integrated[j]:
+                features.append(v)
+                continue
+            rate = np.gradient(sosfiltfilt(sos, v), dt)
+            features += [v, rate, np.gradient(rate, dt)]
+        F = np.column_stack(features)
+        if train.sum() < 10 * F.shape[1] or var <= 0:
+            return out, none, 0.0
+        scale = np.maximum(np.abs(F[train]).max(axis=0), 1e-300)  # columns of unlike units
+        coef, *_ = np.linalg.lstsq(F[train] / scale, out[train], rcond=None)
+        fit = (F / scale) @ coef
+        explained = 1.0 - float(np.var(out[train] - fit[train])) / var
+        if best is None or explained > best[0]:
+            best = (explained, fit)
+    explained, fit = best
     if explained < MIN_EXPLAINED:
         return out, none, explained
     out[target] = fit[target]

@@ -90,6 +90,17 @@ SIGMA_FLOOR = 1e-12
 #: to make an observer diverge, and the zero-phase high-pass spreads it over the samples
 #: either side.
 SPLIT_GAP_S = DEFAULT_MAX_GAP_S
+#: Next to a split the integrated coordinates are not valid over this share of the drift
+#: high-pass's cut-off wavelength (``longest_wave_m``; 30 m at the default 250 m), travelled
+#: at the piece's mean speed. Each piece's double integral is known up to a + b t; its
+#: zero-phase high-pass then cannot tell that trend from the road's long waves near the
+#: piece's end, whose continuation it does not know. Measured on the logger corpus's gaps
+#: drive (a 1 s gap in every channel at 36 km/h): the body's height is off by up to 12 mm
+#: over the last 3 s before the gap against under 1 mm in the same drive unsplit; the
+#: corpus's band-passed error is 6.3x / 2.4x / 1.4x / 1.15x / 1.15x / 1.2x the clean
+#: file's (sta-implicit) with margins of 0 / 1 / 2 / 3 / 4 / 5 s, akf-rts 1.6x at 2 s,
+#: 1.1x at 3 s and 1.3x at 4 s.
+SPLIT_MARGIN_SHARE = 0.12
 
 
 def _highpass(speed: float, longest_wave_m: float, dt: float) -> Array:
@@ -613,7 +624,9 @@ def measured_coordinates(meas: Any, model: VehicleModel, params: ParameterSet,
         b = np.column_stack(columns)
         b[lost] = np.nan
         return b
-    Y = _combined(meas, plan, columns, lost, longest_wave_m)
+    Y, unsure, filled = _combined(meas, plan, columns, lost, longest_wave_m)
+    # a filled accelerometer gap is data (gap_fill); the margins of a split are not
+    lost = (lost & ~filled) | unsure
     if lost.any():
         uses = np.abs(plan.G) > 0  # (n_q, n_channels)
         if plan.dynamic is not None:
@@ -643,7 +656,7 @@ def _pieces(gone: NDArray[np.bool_], dt: float) -> list[tuple[int, int]]:
 
 
 def _combined(meas: Any, plan: Reconstruction, columns: list[Array], lost: NDArray[np.bool_],
-              longest_wave_m: float) -> Array:
+              longest_wave_m: float) -> tuple[Array, NDArray[np.bool_]]:
     """y (N, n_q) from the channels (N,) of a plan that is not direct, ``lost`` (N, n_rows)
     where each was missing (its short gaps interpolated in ``columns``): integrate, combine,
     zero dynamics.
@@ -659,6 +672,8 @@ def _combined(meas: Any, plan: Reconstruction, columns: list[Array], lost: NDArr
     raw = b.copy()
     dt, speed = meas.dt, float(np.mean(meas.speed))
     split = lost.copy()  # where each channel's integration is split (its long gaps)
+    unsure = np.zeros_like(lost)
+    filled_rows = np.zeros_like(lost)
     for k, flag in enumerate(plan.integrated):
         gap = long_gaps(lost[:, k], dt) if flag else None
         if gap is not None and gap.any():
@@ -666,14 +681,24 @@ def _combined(meas: Any, plan: Reconstruction, columns: list[Array], lost: NDArr
             b[:, k], filled, _ = filled_from_others(raw, lost, gap, plan.integrated, k, dt,
                                                     speed / SHORTEST_WAVE)
             split[:, k] &= ~filled
+            filled_rows[:, k] = filled
     for k, flag in enumerate(plan.integrated):
         if not flag:
             continue
         col = np.zeros(n)  # a long gap's rows: 0 here, NaN in y (caller)
-        for a, e in _pieces(split[:, k], dt) if split[:, k].any() else [(0, n)]:
+        pieces = _pieces(split[:, k], dt) if split[:, k].any() else [(0, n)]
+        for a, e in pieces:
             col[a:e] = integrate_twice(b[a:e, k], dt, float(np.mean(meas.speed[a:e])),
                                        longest_wave_m)
         b[:, k] = col
+        # the piece ends next to a split: their long-wave trend is undetermined
+        for a, e in pieces:
+            margin = int(round(SPLIT_MARGIN_SHARE * longest_wave_m
+                               / max(float(np.mean(meas.speed[a:e])), 1e-9) / dt))
+            if a > 0:
+                unsure[a:a + margin, k] = True
+            if e < n:
+                unsure[max(e - margin, a):e, k] = True
     Y = b @ plan.G.T
     if plan.dynamic is not None:
         acc = [plan.channels.index(c) for c in plan.dynamic.acceleration_rows]
@@ -684,7 +709,7 @@ def _combined(meas: Any, plan: Reconstruction, columns: list[Array], lost: NDArr
             Y[a:e, unknown] = _integrate_zero_dynamics(
                 plan.dynamic, Y[a:e], raw[a:e][:, acc], dt, float(np.mean(meas.speed[a:e])),
                 longest_wave_m)
-    return Y
+    return Y, unsure, filled_rows
 
 
 def _channel(meas: Any, name: str, plan: Reconstruction) -> Array:

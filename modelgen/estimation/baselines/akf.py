@@ -322,6 +322,7 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
         ``u`` (N, n_u) m, ``q_hat``, ``qd_hat`` (N, n_q).
     """
     from modelgen.estimation.gaps import (
+        SETTLE_S,
         interpolated,
         interpolated_measurement,
         standstill_marked,
@@ -349,6 +350,7 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     # a long gap in any channel splits that channel's integrations (preprocess): y is then
     # made from the gapped measurement, its missing coordinates interpolated
     split = any(long_gaps(col, measurement.dt).any() for col in lost.T)
+    unmeasured = np.zeros(len(measurement.time), dtype=bool)
     original = measurement
     if missing:
         measurement = interpolated_measurement(measurement)
@@ -371,6 +373,11 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
         Y = measured_coordinates(original if split else measurement, model, pset,
                                  plan=plan)
         if split:
+            # y is also missing next to a split (preprocess.SPLIT_MARGIN_S): not valid there
+            unmeasured = np.isnan(Y).any(axis=1)
+            # and where no coordinate is left for long (a gap in every channel with its
+            # margins), the filter restarts after, as after a gap in every channel
+            gone = gone | long_gaps(np.isnan(Y).all(axis=1), measurement.dt)
             Y = interpolated(Y)
         sig = measurement_sigmas(measurement, model, pset, sigmas, plan=plan)
         rows, used = None, "coordinates"
@@ -384,10 +391,15 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
                       corner=corner, model_noise=model_noise, rows=rows)
     n, m = km.n_q, km.n_u
     X = np.empty((Y.shape[0], 2 * n + m))
+    settling = np.zeros(len(measurement.time), dtype=bool)
     for a, b in _pieces(gone):
         # Each stretch between long gaps is filtered (and smoothed) on its own, from its own
         # start, as the observers restart after a long gap; the gap's rows are held from the
-        # piece before (after, at the start) and marked not valid.
+        # piece before (after, at the start) and marked not valid, and so is the filter's
+        # settling from its start state after a restart (the observers' SETTLE_S: 2-3 mm of
+        # error over the first 0.5 s measured on the logger corpus's gaps drive)
+        if a > 0:
+            settling[a:a + int(round(SETTLE_S / measurement.dt))] = True
         x0 = np.zeros(2 * n + m)
         if rows is None:
             x0[:n] = Y[a]
@@ -403,7 +415,8 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
                         "channels": list(verdict.channels)},
             "params": pset.name, "param_values": dict(pset.values)}
     # a standstill's rows are run through and marked not valid (modelgen.world.standstill)
-    valid, meta = standstill_marked(~lost.any(axis=1) if missing else None, meta, original)
+    valid = ~(lost.any(axis=1) | unmeasured | settling) if missing else None
+    valid, meta = standstill_marked(valid, meta, original)
     return BaselineEstimate(name, np.asarray(measurement.time, float),
                             np.asarray(measurement.distance, float), X[:, 2 * n:], model.inputs,
                             X[:, :n], X[:, n:2 * n], meta, model.name, valid=valid)
