@@ -82,9 +82,10 @@ SHORTEST_WAVE = 0.5
 RANK_TOLERANCE = 1e-9
 #: Smallest sigma a row is weighted with (a noise-free channel), in its SI unit.
 SIGMA_FLOOR = 1e-12
-#: A gap in every channel longer than this (s; a standstill cut out, a logger that stopped)
-#: splits the integrations: each piece is integrated on its own, as the observers restart
-#: after such a gap (:data:`modelgen.estimation.gaps.DEFAULT_MAX_GAP_S`). Interpolated
+#: A gap in an accelerometer longer than this (s; a logger that stopped) that the other
+#: channels cannot fill (:mod:`modelgen.estimation.gap_fill`) splits its integration: each
+#: piece is integrated on its own, as the observers restart after such a gap
+#: (:data:`modelgen.estimation.gaps.DEFAULT_MAX_GAP_S`). Interpolated
 #: through the integrators instead, the accelerations at the gap's two ends would be held
 #: across it and integrated twice: a T^2 / 2, 0.9 m for a wheel's 20 m/s^2 over 0.3 s, enough
 #: to make an observer diverge, and the zero-phase high-pass spreads it over the samples

@@ -8,7 +8,8 @@ CSV (any header text) or MDF4 (channels by name, any groups): time in s/ms/us/ns
 stamps within the tolerance taken as uniform, anything else resampled onto one uniform base
 (:mod:`modelgen.world.time_base`), units to SI, gravity removed, a three-axis unit's vertical
 found, the speed from its column, the file's ``speed_mps``/``distance_m``, the GPS positions or
-a constant, standstill cut out. What was done is the metadata's ``recording``.
+a constant, standstill recorded (marked not valid in the estimates). What was done is the
+metadata's ``recording``.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Speed and distance of a recording, and its standstill cut out.
+"""Speed and distance of a recording, and its standstill recorded.
 
 The sources, in order: a constant speed (``--speed``), the sensor file's ``[speed]`` column in
 its unit, the file's ``speed_mps`` (and ``distance_m``) or ``distance_m`` columns, the

@@ -46,7 +46,8 @@ class BaselineEstimate:
     vehicle : str
         The vehicle's name.
     valid : ndarray (N,) bool or None
-        False where a channel was missing (a gap, a standstill cut out); None: all valid.
+        False where a channel was missing (a gap and its margins), during the settling after
+        a restart and at a standstill; None: all valid.
     """
 
     method: str

@@ -343,8 +343,8 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     lost = np.isnan(np.column_stack(list(measurement.channels.values()))) \
         if measurement.channels else np.zeros((len(measurement.time), 1), dtype=bool)
     missing = int(lost.any(axis=1).sum())
-    # A gap in every channel longer than SPLIT_GAP_S (a standstill cut out, a logger that
-    # stopped) splits the drive: each piece is filtered on its own (below); shorter gaps are
+    # A gap in every channel longer than SPLIT_GAP_S (a logger that stopped) splits the
+    # drive: each piece is filtered on its own (below); shorter gaps are
     # interpolated between their ends, as the observers' default offline bridge does.
     gone = long_gaps(lost.all(axis=1), measurement.dt)
     # a long gap in any channel splits that channel's integrations (preprocess): y is then
