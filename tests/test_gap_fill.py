@@ -94,8 +94,12 @@ def test_measured_coordinates_across_the_filled_gap_are_the_clean_ones(drive):
     diff = Y - Yc
     short = sosfiltfilt(butter(2, 0.2, "highpass", fs=RATE, output="sos"), diff, axis=0)
     assert np.abs(diff[near]).max() < 1e-3 and np.abs(short[near]).max() < 3e-4
-    est = Observer(m.vehicle, method="sta", scheme="implicit").run(gapped)
-    assert est.valid is None or est.valid.all()
+    for est in (Observer(m.vehicle, method="sta", scheme="implicit").run(gapped),
+                run_baseline("akf-rts", gapped)):
+        assert est.valid is None or est.valid.all()
+        fill = est.metadata["sensors"]["gap_fill"][ACC]  # recorded, and warned about
+        assert fill["samples"] == int(0.5 * RATE) and fill["explained"] > MIN_EXPLAINED
+        assert "split_margin" not in est.metadata["sensors"]
 
 
 def test_a_gap_in_every_channel_splits_with_stated_margins(drive):
@@ -127,3 +131,5 @@ def test_a_gap_in_every_channel_splits_with_stated_margins(drive):
         est = run(gapped)
         assert not est.valid[k0 - margin:k1 + margin].any()
         assert est.valid[:k0 - margin].all()
+        cut = est.metadata["sensors"]["split_margin"][ACC]
+        assert cut["samples"] == 2 * margin and cut["margin_m"] == pytest.approx(30.0)

@@ -348,6 +348,14 @@ def drive_warning(where: str, metadata: Any, distance: Any, dt: float,
             parts.append(f"{gaps['held_samples']} samples held across long gaps")
         if gaps.get("invalid_samples") is not None:
             parts.append(f"{gaps['invalid_samples']} samples marked not valid")
+    sensors = (metadata or {}).get("sensors") if isinstance(metadata, dict) else None
+    if isinstance(sensors, dict):  # what the preprocessing did about long gaps
+        for name, fill in (sensors.get("gap_fill") or {}).items():
+            parts.append(f"{name}: {fill['samples']} samples of a gap filled from the other "
+                         f"channels ({100 * fill['explained']:.2f} % of it explained)")
+        for name, cut in (sensors.get("split_margin") or {}).items():
+            parts.append(f"{name}: integration split at a gap, {cut['samples']} samples next "
+                         f"to it not valid ({cut['margin_m']:g} m each side)")
     recording = (metadata or {}).get("recording") if isinstance(metadata, dict) else None
     stood = recording.get("standstill") if isinstance(recording, dict) else None
     if isinstance(stood, dict) and stood.get("intervals"):

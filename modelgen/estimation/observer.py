@@ -317,7 +317,8 @@ class Observer:
                             f"of {self.model.name!r}")
         measurement.validate(gaps=True)
         plan, record = checked_plan(measurement, self.model, self.params)
-        Y = measured_coordinates(measurement, self.model, self.params, plan=plan)
+        Y = measured_coordinates(measurement, self.model, self.params, plan=plan,
+                                 record=record)
         return np.ascontiguousarray(Y, dtype=np.float64), record
 
     def initial_state(self, y0: Array) -> Array:

@@ -593,7 +593,8 @@ def _prefilter_limits(plan: Reconstruction, meas: Any) -> dict[str, Any]:
 
 def measured_coordinates(meas: Any, model: VehicleModel, params: ParameterSet,
                          longest_wave_m: float = DEFAULT_LONGEST_WAVE,
-                         plan: Reconstruction | None = None) -> Array:
+                         plan: Reconstruction | None = None,
+                         record: dict[str, Any] | None = None) -> Array:
     """The observers' measurement y (N, n_q) from a measurement's channels (module doc).
 
     Parameters
@@ -606,6 +607,11 @@ def measured_coordinates(meas: Any, model: VehicleModel, params: ParameterSet,
         Drift-removal limit (m) of integrated accelerations.
     plan : Reconstruction, optional
         :func:`reconstruction` of this measurement, if already made.
+    record : dict, optional
+        Given, it gets what was done about long gaps in integrated channels: ``gap_fill``
+        (per channel, the samples filled from the other channels and the share of its
+        variance they explain) and ``split_margin`` (per channel split at a gap, the samples
+        not valid next to it and ``margin_m``).
 
     Raises
     ------
@@ -625,7 +631,7 @@ def measured_coordinates(meas: Any, model: VehicleModel, params: ParameterSet,
         b = np.column_stack(columns)
         b[lost] = np.nan
         return b
-    Y, unsure, filled = _combined(meas, plan, columns, lost, longest_wave_m)
+    Y, unsure, filled = _combined(meas, plan, columns, lost, longest_wave_m, record)
     # a filled accelerometer gap is data (gap_fill); the margins of a split are not
     lost = (lost & ~filled) | unsure
     if lost.any():
@@ -657,7 +663,8 @@ def _pieces(gone: NDArray[np.bool_], dt: float) -> list[tuple[int, int]]:
 
 
 def _combined(meas: Any, plan: Reconstruction, columns: list[Array], lost: NDArray[np.bool_],
-              longest_wave_m: float) -> tuple[Array, NDArray[np.bool_]]:
+              longest_wave_m: float, record: dict[str, Any] | None = None
+              ) -> tuple[Array, NDArray[np.bool_], NDArray[np.bool_]]:
     """y (N, n_q) from the channels (N,) of a plan that is not direct, ``lost`` (N, n_rows)
     where each was missing (its short gaps interpolated in ``columns``): integrate, combine,
     zero dynamics.
@@ -679,10 +686,13 @@ def _combined(meas: Any, plan: Reconstruction, columns: list[Array], lost: NDArr
         gap = long_gaps(lost[:, k], dt) if flag else None
         if gap is not None and gap.any():
             # filled from the other channels where they determine it (gap_fill), else split
-            b[:, k], filled, _ = filled_from_others(raw, lost, gap, plan.integrated, k, dt,
-                                                    speed / SHORTEST_WAVE)
+            b[:, k], filled, share = filled_from_others(raw, lost, gap, plan.integrated, k,
+                                                        dt, speed / SHORTEST_WAVE)
             split[:, k] &= ~filled
             filled_rows[:, k] = filled
+            if record is not None and filled.any():
+                record.setdefault("gap_fill", {})[plan.channels[k]] = {
+                    "samples": int(filled.sum()), "explained": round(share, 6)}
     for k, flag in enumerate(plan.integrated):
         if not flag:
             continue
@@ -700,6 +710,10 @@ def _combined(meas: Any, plan: Reconstruction, columns: list[Array], lost: NDArr
                 unsure[a:a + margin, k] = True
             if e < n:
                 unsure[max(e - margin, a):e, k] = True
+        if record is not None and unsure[:, k].any():
+            record.setdefault("split_margin", {})[plan.channels[k]] = {
+                "samples": int(unsure[:, k].sum()),
+                "margin_m": round(SPLIT_MARGIN_SHARE * longest_wave_m, 6)}
     Y = b @ plan.G.T
     if plan.dynamic is not None:
         acc = [plan.channels.index(c) for c in plan.dynamic.acceleration_rows]

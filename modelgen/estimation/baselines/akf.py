@@ -367,11 +367,12 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
         plan = reconstruction(measurement, model, pset, sigmas)
     except DataError:
         plan = None
+    done: dict[str, Any] = {}  # what measured_coordinates did about long gaps
     if plan is not None and plan.dynamic is None:
         # With long gaps, the coordinates of the gapped measurement (its integrations split
         # at them; shorter gaps interpolated in y).
         Y = measured_coordinates(original if split else measurement, model, pset,
-                                 plan=plan)
+                                 plan=plan, record=done)
         if split:
             # y is also missing next to a split (preprocess.SPLIT_MARGIN_S): not valid there
             unmeasured = np.isnan(Y).any(axis=1)
@@ -412,10 +413,14 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
             "gaps": {"missing_samples": missing, "bridge": "interpolate",
                      "held_samples": int(gone.sum())},
             "sensors": {"verdict": verdict.verdict, "inputs": verdict.inputs,
-                        "channels": list(verdict.channels)},
+                        "channels": list(verdict.channels), **done},
             "params": pset.name, "param_values": dict(pset.values)}
     # a standstill's rows are run through and marked not valid (modelgen.world.standstill)
-    valid = ~(lost.any(axis=1) | unmeasured | settling) if missing else None
+    # split at long gaps, the rows not valid are those whose y is missing (a gap, the margins
+    # of a split; not an accelerometer's gap filled from the other channels)
+    bad = unmeasured if split and plan is not None and plan.dynamic is None \
+        else lost.any(axis=1)
+    valid = ~(bad | settling) if missing else None
     valid, meta = standstill_marked(valid, meta, original)
     return BaselineEstimate(name, np.asarray(measurement.time, float),
                             np.asarray(measurement.distance, float), X[:, 2 * n:], model.inputs,
