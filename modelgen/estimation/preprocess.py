@@ -47,6 +47,12 @@ of 50-250 m: 0.02 m/s^2 of accelerometer noise leaves about 0.6 mm there
 (:func:`integrated_noise_sigma` above speed / 250 m; 0.4-2.4 mm measured on lcpc-plates),
 outside the evaluated band, and about 0.05 mm above the 50 m wave.
 
+Gaps: a short gap is interpolated through the filters; a coordinate is missing (NaN) where a
+channel it is made of was. A long gap in an accelerometer (:data:`SPLIT_GAP_S`) is filled from
+the other channels where they determine it (:mod:`modelgen.estimation.gap_fill`; those rows
+are data), else it splits that channel's integration, and the coordinates made from it are
+missing over :data:`SPLIT_MARGIN_SHARE` of the high-pass wavelength next to the split.
+
 Runtime-safe: NumPy and SciPy only.
 """
 
