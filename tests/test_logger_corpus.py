@@ -92,24 +92,8 @@ def test_corpus_files_carry_what_they_claim(corpus):
     assert Path(corpus["truncated"].path).read_bytes()[-1:] != b"\n"
 
 
-#: Kinds that do not meet the goal yet, with the cause found (issue 30's owners of that code):
-#: strict, so a fix shows as XPASS and fails until its entry is removed.
-KNOWN_SHORT = {
-    "gaps": "a gap in the accelerometer alone (0.5 s) is interpolated through the "
-            "integrators: up to 210 mm of error over +-5 s around it (6.1 mm band-passed on "
-            "its own, sta); a gap in every channel (1 s) splits them, but the piece before it "
-            "ends with up to 16 mm of error in its last second (0.94 mm sta, 1.30 akf-rts, on "
-            "its own), rows marked valid",
-    "standstill": "the standstill made a gap: the integrations stop and restart at its ends "
-                  "(-13 to -28 mm over the last 2 s before it); the same drive read with its "
-                  "standstill left in (the clean file) scores 0.42 mm",
-}
-
-
 def _cases():
-    return [pytest.param(k, e, marks=pytest.mark.xfail(reason=KNOWN_SHORT[k], strict=True))
-            if k in KNOWN_SHORT else pytest.param(k, e)
-            for k in lc.KINDS for e in lc.kind_estimators(k)]
+    return [pytest.param(k, e) for k in lc.KINDS for e in lc.kind_estimators(k)]
 
 
 @pytest.mark.parametrize(("kind", "estimator"), _cases())

@@ -47,6 +47,12 @@ of 50-250 m: 0.02 m/s^2 of accelerometer noise leaves about 0.6 mm there
 (:func:`integrated_noise_sigma` above speed / 250 m; 0.4-2.4 mm measured on lcpc-plates),
 outside the evaluated band, and about 0.05 mm above the 50 m wave.
 
+Gaps: a short gap is interpolated through the filters; a coordinate is missing (NaN) where a
+channel it is made of was. A long gap in an accelerometer (:data:`SPLIT_GAP_S`) is filled from
+the other channels where they determine it (:mod:`modelgen.estimation.gap_fill`; those rows
+are data), else it splits that channel's integration, and the coordinates made from it are
+missing over :data:`SPLIT_MARGIN_SHARE` of the high-pass wavelength next to the split.
+
 Runtime-safe: NumPy and SciPy only.
 """
 
@@ -62,6 +68,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from modelgen.errors import DataError
+from modelgen.estimation.gap_fill import filled_from_others
 from modelgen.estimation.gaps import DEFAULT_MAX_GAP_S, interpolated_measurement
 from modelgen.model.parameters import ParameterSet
 from modelgen.model.vehicle import VehicleModel
@@ -81,14 +88,26 @@ SHORTEST_WAVE = 0.5
 RANK_TOLERANCE = 1e-9
 #: Smallest sigma a row is weighted with (a noise-free channel), in its SI unit.
 SIGMA_FLOOR = 1e-12
-#: A gap in every channel longer than this (s; a standstill cut out, a logger that stopped)
-#: splits the integrations: each piece is integrated on its own, as the observers restart
-#: after such a gap (:data:`modelgen.estimation.gaps.DEFAULT_MAX_GAP_S`). Interpolated
+#: A gap in an accelerometer longer than this (s; a logger that stopped) that the other
+#: channels cannot fill (:mod:`modelgen.estimation.gap_fill`) splits its integration: each
+#: piece is integrated on its own, as the observers restart after such a gap
+#: (:data:`modelgen.estimation.gaps.DEFAULT_MAX_GAP_S`). Interpolated
 #: through the integrators instead, the accelerations at the gap's two ends would be held
 #: across it and integrated twice: a T^2 / 2, 0.9 m for a wheel's 20 m/s^2 over 0.3 s, enough
 #: to make an observer diverge, and the zero-phase high-pass spreads it over the samples
 #: either side.
 SPLIT_GAP_S = DEFAULT_MAX_GAP_S
+#: Next to a split the integrated coordinates are not valid over this share of the drift
+#: high-pass's cut-off wavelength (``longest_wave_m``; 30 m at the default 250 m), travelled
+#: at the piece's mean speed. Each piece's double integral is known up to a + b t; its
+#: zero-phase high-pass then cannot tell that trend from the road's long waves near the
+#: piece's end, whose continuation it does not know. Measured on the logger corpus's gaps
+#: drive (a 1 s gap in every channel at 36 km/h): the body's height is off by up to 12 mm
+#: over the last 3 s before the gap against under 1 mm in the same drive unsplit; the
+#: corpus's band-passed error is 6.3x / 2.4x / 1.4x / 1.15x / 1.15x / 1.2x the clean
+#: file's (sta-implicit) with margins of 0 / 1 / 2 / 3 / 4 / 5 s, akf-rts 1.6x at 2 s,
+#: 1.1x at 3 s and 1.3x at 4 s.
+SPLIT_MARGIN_SHARE = 0.12
 
 
 def _highpass(speed: float, longest_wave_m: float, dt: float) -> Array:
@@ -580,7 +599,8 @@ def _prefilter_limits(plan: Reconstruction, meas: Any) -> dict[str, Any]:
 
 def measured_coordinates(meas: Any, model: VehicleModel, params: ParameterSet,
                          longest_wave_m: float = DEFAULT_LONGEST_WAVE,
-                         plan: Reconstruction | None = None) -> Array:
+                         plan: Reconstruction | None = None,
+                         record: dict[str, Any] | None = None) -> Array:
     """The observers' measurement y (N, n_q) from a measurement's channels (module doc).
 
     Parameters
@@ -593,6 +613,11 @@ def measured_coordinates(meas: Any, model: VehicleModel, params: ParameterSet,
         Drift-removal limit (m) of integrated accelerations.
     plan : Reconstruction, optional
         :func:`reconstruction` of this measurement, if already made.
+    record : dict, optional
+        Given, it gets what was done about long gaps in integrated channels: ``gap_fill``
+        (per channel, the samples filled from the other channels and the share of its
+        variance they explain) and ``split_margin`` (per channel split at a gap, the samples
+        not valid next to it and ``margin_m``).
 
     Raises
     ------
@@ -612,10 +637,9 @@ def measured_coordinates(meas: Any, model: VehicleModel, params: ParameterSet,
         b = np.column_stack(columns)
         b[lost] = np.nan
         return b
-    Y = np.full((len(meas.time), plan.G.shape[0]), np.nan)
-    for a, b in _pieces(lost.all(axis=1), meas.dt) if lost.any() else [(0, len(meas.time))]:
-        piece = meas if (a, b) == (0, len(meas.time)) else _piece(meas, a, b)
-        Y[a:b] = _combined(piece, plan, [c[a:b] for c in columns], longest_wave_m)
+    Y, unsure, filled = _combined(meas, plan, columns, lost, longest_wave_m, record)
+    # a filled accelerometer gap is data (gap_fill); the margins of a split are not
+    lost = (lost & ~filled) | unsure
     if lost.any():
         uses = np.abs(plan.G) > 0  # (n_q, n_channels)
         if plan.dynamic is not None:
@@ -644,28 +668,69 @@ def _pieces(gone: NDArray[np.bool_], dt: float) -> list[tuple[int, int]]:
             if b - a >= 3]
 
 
-def _piece(meas: Any, a: int, b: int) -> Any:
-    from dataclasses import replace
+def _combined(meas: Any, plan: Reconstruction, columns: list[Array], lost: NDArray[np.bool_],
+              longest_wave_m: float, record: dict[str, Any] | None = None
+              ) -> tuple[Array, NDArray[np.bool_], NDArray[np.bool_]]:
+    """y (N, n_q) from the channels (N,) of a plan that is not direct, ``lost`` (N, n_rows)
+    where each was missing (its short gaps interpolated in ``columns``): integrate, combine,
+    zero dynamics.
 
-    return replace(meas, time=meas.time[a:b], distance=meas.distance[a:b],
-                   speed=meas.speed[a:b], channels={n: v[a:b] for n, v in meas.channels.items()})
-
-
-def _combined(meas: Any, plan: Reconstruction, columns: list[Array], longest_wave_m: float
-              ) -> Array:
-    """y from the channels of a plan that is not direct: integrate, combine, zero dynamics."""
+    An integrated channel is integrated piece by piece between its own long gaps
+    (:func:`long_gaps`), each piece at its own mean speed: interpolated through the
+    integrators, a gap's end values would be held across it and integrated twice (the
+    :data:`SPLIT_GAP_S` note). The zero dynamics run piece by piece between the long gaps of
+    any channel, each from its own quasi-static start. The rows of a long gap are left to the
+    caller (NaN where a coordinate uses the channel)."""
+    n = len(meas.time)
     b = np.column_stack(columns)
-    dt, speed = meas.dt, float(np.mean(meas.speed))
-    integrated = [k for k, flag in enumerate(plan.integrated) if flag]
     raw = b.copy()
-    if integrated:
-        b[:, integrated] = integrate_twice(b[:, integrated], dt, speed, longest_wave_m)
+    dt, speed = meas.dt, float(np.mean(meas.speed))
+    split = lost.copy()  # where each channel's integration is split (its long gaps)
+    unsure = np.zeros_like(lost)
+    filled_rows = np.zeros_like(lost)
+    for k, flag in enumerate(plan.integrated):
+        gap = long_gaps(lost[:, k], dt) if flag else None
+        if gap is not None and gap.any():
+            # filled from the other channels where they determine it (gap_fill), else split
+            b[:, k], filled, share = filled_from_others(raw, lost, gap, plan.integrated, k,
+                                                        dt, speed / SHORTEST_WAVE)
+            split[:, k] &= ~filled
+            filled_rows[:, k] = filled
+            if record is not None and filled.any():
+                record.setdefault("gap_fill", {})[plan.channels[k]] = {
+                    "samples": int(filled.sum()), "explained": round(share, 6)}
+    for k, flag in enumerate(plan.integrated):
+        if not flag:
+            continue
+        col = np.zeros(n)  # a long gap's rows: 0 here, NaN in y (caller)
+        pieces = _pieces(split[:, k], dt) if split[:, k].any() else [(0, n)]
+        for a, e in pieces:
+            col[a:e] = integrate_twice(b[a:e, k], dt, float(np.mean(meas.speed[a:e])),
+                                       longest_wave_m)
+        b[:, k] = col
+        # the piece ends next to a split: their long-wave trend is undetermined
+        for a, e in pieces:
+            margin = int(round(SPLIT_MARGIN_SHARE * longest_wave_m
+                               / max(float(np.mean(meas.speed[a:e])), 1e-9) / dt))
+            if a > 0:
+                unsure[a:a + margin, k] = True
+            if e < n:
+                unsure[max(e - margin, a):e, k] = True
+        if record is not None and unsure[:, k].any():
+            record.setdefault("split_margin", {})[plan.channels[k]] = {
+                "samples": int(unsure[:, k].sum()),
+                "margin_m": round(SPLIT_MARGIN_SHARE * longest_wave_m, 6)}
     Y = b @ plan.G.T
     if plan.dynamic is not None:
-        acc = [plan.channels.index(n) for n in plan.dynamic.acceleration_rows]
-        Y[:, list(plan.dynamic.unknown)] = _integrate_zero_dynamics(
-            plan.dynamic, Y, raw[:, acc], dt, speed, longest_wave_m)
-    return Y
+        acc = [plan.channels.index(c) for c in plan.dynamic.acceleration_rows]
+        unknown = list(plan.dynamic.unknown)
+        gone = lost.any(axis=1)
+        Y[:, unknown] = 0.0
+        for a, e in _pieces(gone, dt) if gone.any() else [(0, n)]:
+            Y[a:e, unknown] = _integrate_zero_dynamics(
+                plan.dynamic, Y[a:e], raw[a:e][:, acc], dt, float(np.mean(meas.speed[a:e])),
+                longest_wave_m)
+    return Y, unsure, filled_rows
 
 
 def _channel(meas: Any, name: str, plan: Reconstruction) -> Array:

@@ -321,7 +321,12 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     BaselineEstimate
         ``u`` (N, n_u) m, ``q_hat``, ``qd_hat`` (N, n_q).
     """
-    from modelgen.estimation.gaps import interpolated, interpolated_measurement
+    from modelgen.estimation.gaps import (
+        SETTLE_S,
+        interpolated,
+        interpolated_measurement,
+        standstill_marked,
+    )
     from modelgen.estimation.inputs import parameters_of, vehicle_of
     from modelgen.estimation.preprocess import (
         channel_sigmas,
@@ -338,10 +343,14 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     lost = np.isnan(np.column_stack(list(measurement.channels.values()))) \
         if measurement.channels else np.zeros((len(measurement.time), 1), dtype=bool)
     missing = int(lost.any(axis=1).sum())
-    # A gap in every channel longer than SPLIT_GAP_S (a standstill cut out, a logger that
-    # stopped) splits the drive: each piece is filtered on its own (below); shorter gaps are
+    # A gap in every channel longer than SPLIT_GAP_S (a logger that stopped) splits the
+    # drive: each piece is filtered on its own (below); shorter gaps are
     # interpolated between their ends, as the observers' default offline bridge does.
     gone = long_gaps(lost.all(axis=1), measurement.dt)
+    # a long gap in any channel splits that channel's integrations (preprocess): y is then
+    # made from the gapped measurement, its missing coordinates interpolated
+    split = any(long_gaps(col, measurement.dt).any() for col in lost.T)
+    unmeasured = np.zeros(len(measurement.time), dtype=bool)
     original = measurement
     if missing:
         measurement = interpolated_measurement(measurement)
@@ -358,12 +367,18 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
         plan = reconstruction(measurement, model, pset, sigmas)
     except DataError:
         plan = None
+    done: dict[str, Any] = {}  # what measured_coordinates did about long gaps
     if plan is not None and plan.dynamic is None:
         # With long gaps, the coordinates of the gapped measurement (its integrations split
         # at them; shorter gaps interpolated in y).
-        Y = measured_coordinates(original if gone.any() else measurement, model, pset,
-                                 plan=plan)
-        if gone.any():
+        Y = measured_coordinates(original if split else measurement, model, pset,
+                                 plan=plan, record=done)
+        if split:
+            # y is also missing next to a split (preprocess.SPLIT_MARGIN_S): not valid there
+            unmeasured = np.isnan(Y).any(axis=1)
+            # and where no coordinate is left for long (a gap in every channel with its
+            # margins), the filter restarts after, as after a gap in every channel
+            gone = gone | long_gaps(np.isnan(Y).all(axis=1), measurement.dt)
             Y = interpolated(Y)
         sig = measurement_sigmas(measurement, model, pset, sigmas, plan=plan)
         rows, used = None, "coordinates"
@@ -377,10 +392,15 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
                       corner=corner, model_noise=model_noise, rows=rows)
     n, m = km.n_q, km.n_u
     X = np.empty((Y.shape[0], 2 * n + m))
+    settling = np.zeros(len(measurement.time), dtype=bool)
     for a, b in _pieces(gone):
         # Each stretch between long gaps is filtered (and smoothed) on its own, from its own
         # start, as the observers restart after a long gap; the gap's rows are held from the
-        # piece before (after, at the start) and marked not valid.
+        # piece before (after, at the start) and marked not valid, and so is the filter's
+        # settling from its start state after a restart (the observers' SETTLE_S: 2-3 mm of
+        # error over the first 0.5 s measured on the logger corpus's gaps drive)
+        if a > 0:
+            settling[a:a + int(round(SETTLE_S / measurement.dt))] = True
         x0 = np.zeros(2 * n + m)
         if rows is None:
             x0[:n] = Y[a]
@@ -388,18 +408,23 @@ def akf(measurement: Any, *, smooth: bool = False, road_class: str | None = None
     filled = np.flatnonzero(~gone)
     X[gone] = X[filled[np.clip(np.searchsorted(filled, np.flatnonzero(gone)) - 1, 0, None)]]
     name = "akf-rts" if smooth else "akf"
+    meta = {"road_class": rc, "road_model": road_model, "sigmas": sig.tolist(),
+            "model_noise": model_noise, "measurement": used, "riccati": km.riccati,
+            "gaps": {"missing_samples": missing, "bridge": "interpolate",
+                     "held_samples": int(gone.sum())},
+            "sensors": {"verdict": verdict.verdict, "inputs": verdict.inputs,
+                        "channels": list(verdict.channels), **done},
+            "params": pset.name, "param_values": dict(pset.values)}
+    # a standstill's rows are run through and marked not valid (modelgen.world.standstill)
+    # split at long gaps, the rows not valid are those whose y is missing (a gap, the margins
+    # of a split; not an accelerometer's gap filled from the other channels)
+    bad = unmeasured if split and plan is not None and plan.dynamic is None \
+        else lost.any(axis=1)
+    valid = ~(bad | settling) if missing else None
+    valid, meta = standstill_marked(valid, meta, original)
     return BaselineEstimate(name, np.asarray(measurement.time, float),
                             np.asarray(measurement.distance, float), X[:, 2 * n:], model.inputs,
-                            X[:, :n], X[:, n:2 * n],
-                            {"road_class": rc, "road_model": road_model, "sigmas": sig.tolist(),
-                             "model_noise": model_noise, "measurement": used,
-                             "riccati": km.riccati,
-                             "gaps": {"missing_samples": missing, "bridge": "interpolate",
-                                      "held_samples": int(gone.sum())},
-                             "sensors": {"verdict": verdict.verdict, "inputs": verdict.inputs,
-                                         "channels": list(verdict.channels)},
-                             "params": pset.name, "param_values": dict(pset.values)},
-                            model.name, valid=~lost.any(axis=1) if missing else None)
+                            X[:, :n], X[:, n:2 * n], meta, model.name, valid=valid)
 
 
 def _pieces(gone: Array) -> list[tuple[int, int]]:
