@@ -149,8 +149,9 @@ def _stop_speed(rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
     return time, np.interp(time, knots_t, knots_v)
 
 
-def simulate(name: str, folder: Path) -> Any:
-    """The named drive of the corpus (a Measurement with the truth)."""
+def simulate(name: str, folder: Path, seed_offset: int = 0) -> Any:
+    """The named drive of the corpus (a Measurement with the truth); ``seed_offset`` is added
+    to its road's seed (another road, the same drive otherwise)."""
     from modelgen.world.scenarios import scenario
     from modelgen.world.speed_profiles import SpeedProfile
 
@@ -158,20 +159,22 @@ def simulate(name: str, folder: Path) -> Any:
     base = {"sensors": sensors, "speed_kmh": SPEED_KMH, "length_m": LENGTH_M,
             "rate_hz": RATE_HZ, "params": PARAMS}
     if name == "base":
-        return scenario("quarter-car", seed=11, **base).simulate()
+        return scenario("quarter-car", seed=11 + seed_offset, **base).simulate()
     if name == "fast-logger":  # the issue's 1652 Hz logger
-        return scenario("quarter-car", seed=12, **{**base, "rate_hz": 1652.0}).simulate()
+        return scenario("quarter-car", seed=12 + seed_offset,
+                        **{**base, "rate_hz": 1652.0}).simulate()
     if name == "braking":  # 54 km/h, braking at 2 m/s^2 to 25.2 km/h at 12-16 s, on at 25.2
         profile = SpeedProfile("brake 54->25.2 km/h", (0.0, 12.0, 16.0, 200.0),
                                (54.0, 54.0, 25.2, 25.2))
-        return scenario("quarter-car", seed=13, speed_profile=profile, **base).simulate()
+        return scenario("quarter-car", seed=13 + seed_offset, speed_profile=profile,
+                        **base).simulate()
     if name == "standstill":
-        return _speed_drive(folder, 14, *_stop_speed(RATE_HZ))
+        return _speed_drive(folder, 14 + seed_offset, *_stop_speed(RATE_HZ))
     if name == "full-car":  # four corners, 54 km/h at 500 Hz (the full car's estimates are slow)
         path = folder / "full-car-sensors.toml"
         path.write_text(FULL_CAR_SENSORS, encoding="utf-8")
-        return scenario("lcpc-plates", seed=15, sensors=path, speed_kmh=54.0, length_m=LENGTH_M,
-                        rate_hz=500.0, road_class="C", obstacles=()).simulate()
+        return scenario("lcpc-plates", seed=15 + seed_offset, sensors=path, speed_kmh=54.0,
+                        length_m=LENGTH_M, rate_hz=500.0, road_class="C", obstacles=()).simulate()
     raise ValueError(f"unknown corpus drive {name!r}")
 
 
@@ -565,9 +568,11 @@ KINDS: dict[str, tuple[str, Maker, str, str, str]] = {
 OTHER_VEHICLES = {"full-car": ("full_car", "passenger", ("akf-rts",))}
 
 
-def generate(folder: str | Path, kinds: Sequence[str] | None = None) -> list[CorpusFile]:
+def generate(folder: str | Path, kinds: Sequence[str] | None = None,
+             seed_offset: int = 0) -> list[CorpusFile]:
     """Write the corpus (the logger files, their sensor files, the clean files of their drives
-    and ``manifest.json``) into ``folder``; returns the files in the order of :data:`KINDS`."""
+    and ``manifest.json``) into ``folder``; returns the files in the order of :data:`KINDS`.
+    ``seed_offset``: every drive on another road (:func:`simulate`)."""
     from modelgen.world.measurement_files import save_measurement
 
     folder = Path(folder)
@@ -578,7 +583,7 @@ def generate(folder: str | Path, kinds: Sequence[str] | None = None) -> list[Cor
     for kind in kinds:
         drive, maker, description, expect, refusal = KINDS[kind]
         if drive not in drives:
-            drives[drive] = simulate(drive, folder)
+            drives[drive] = simulate(drive, folder, seed_offset)
             save_measurement(folder / f"clean-{drive}.csv", drives[drive], force=True)
         path, toml, notes = maker(drives[drive], folder)
         vehicle, params, estimators = OTHER_VEHICLES.get(drive, (VEHICLE, PARAMS,
@@ -757,8 +762,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--table", action="store_true", help="also estimate every file and print "
                    "the errors against the clean files")
     p.add_argument("--kinds", nargs="*", choices=list(KINDS), help="only these kinds")
+    p.add_argument("--seed-offset", type=int, default=0, help="added to every drive's road "
+                   "seed (default 0: the corpus's own roads)")
     args = p.parse_args(argv)
-    files = generate(args.outdir, args.kinds)
+    files = generate(args.outdir, args.kinds, args.seed_offset)
     for f in files:
         print(f"{f.kind:<12} {f.path}  ({f.description})")
     if args.table:

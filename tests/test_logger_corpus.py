@@ -257,3 +257,33 @@ def test_sensor_gap_of_a_logger_file_is_its_clean_file_s(corpus, kind, tmp_path,
     assert set(logger["channels"]) == set(clean["channels"])
     for name, ref in clean["channels"].items():
         assert logger["channels"][name]["rms"] == pytest.approx(ref["rms"], rel=0.01), name
+
+
+#: Road seed offsets the ``gaps`` kind is also scored at (:func:`logger_corpus.generate`), so
+#: that its ratio cannot hold on one lucky road only. Measured (akf-rts / sta-implicit, x the
+#: clean file's band-passed error) with ``python tests/logger_corpus.py DIR --table --kinds
+#: gaps --seed-offset N``: offset 0 1.11 / 1.15, 100 1.54 / 1.32, 200 3.76 / 3.25, 300 2.20 /
+#: 1.90, 400 2.51 / 2.26. The 0.5 s accelerometer gap alone (filled from the deflection) is
+#: 0.99x on every offset; the error is the 1 s gap in every channel: each piece's double
+#: integral is drift high-passed on its own, and near the piece's end that high-pass does not
+#: know the long waves' continuation (the body height off by up to 11 mm at the start of the
+#: not-valid margin on offset 200), see docs/robustness.md. Not reached yet: strict xfail, so
+#: the day a design reaches it the marker must go.
+GAP_SEED_OFFSETS = (100, 200)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="a gap in every channel: 1.3-3.8x the clean file's error on other "
+                   "roads (docs/robustness.md)")
+@pytest.mark.parametrize("offset", GAP_SEED_OFFSETS)
+def test_gaps_kind_within_the_ratio_on_other_roads(offset, tmp_path, capsys):
+    f, = lc.generate(tmp_path, ["gaps"], seed_offset=offset)
+    ratios = []
+    for estimator in lc.kind_estimators("gaps"):
+        clean_out, out = tmp_path / f"clean-{estimator}.csv", tmp_path / f"{estimator}.csv"
+        assert main(lc.estimate_args(f.clean, estimator, clean_out, None, f.vehicle,
+                                     f.params)) == 0
+        code, err = _estimate(f, estimator, out, capsys)
+        assert code == 0, err
+        ratios.append(lc.score(out, f.clean).rms_mm / lc.score(clean_out, f.clean).rms_mm)
+    assert max(ratios) <= RATIO, (offset, ratios)
