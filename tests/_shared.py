@@ -3,6 +3,7 @@ exact linear truth of the observer tests."""
 
 from __future__ import annotations
 
+import argparse
 import os
 from pathlib import Path
 
@@ -52,3 +53,35 @@ def exact_linear_response(lin, u: np.ndarray, dt: float) -> np.ndarray:
     for k in range(u.shape[0] - 1):
         X[k + 1] = phi[:n, :n] @ X[k] + phi[:n, n:n + m] @ u[k] + phi[:n, n + m:] @ slope[k]
     return X
+
+
+#: A quarter car's logger in its own layout (time in ms, speed in km/h, heights in mm): the
+#: sensor file that maps it (tests of the loader and of batch on logger files).
+QC_LOGGER = """
+name = "qc-logger"
+[time]
+column = "Time [ms]"
+unit = "ms"
+[speed]
+column = "VehSpd"
+unit = "km/h"
+[[channel]]
+kind = "displacement"
+of = "z_u"
+column = "Wheel height"
+unit = "mm"
+[[channel]]
+kind = "displacement"
+of = "z_s"
+column = "Body height"
+unit = "mm"
+"""
+
+
+def subcommands(parser: argparse.ArgumentParser, prefix: tuple[str, ...] = ()):
+    """Every sub-command's (name path, parser) below ``parser``, nested ones included."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield (*prefix, name), sub
+                yield from subcommands(sub, (*prefix, name))

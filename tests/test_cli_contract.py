@@ -17,6 +17,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from _shared import subcommands
 
 from modelgen import __version__
 from modelgen.cli import build_parser, main
@@ -214,14 +215,6 @@ def test_version(capsys):
 
 
 # ---------------------------------------------------------------- --help
-
-def subcommands(parser, prefix=()):
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            for name, sub in action.choices.items():
-                yield (*prefix, name), sub
-                yield from subcommands(sub, (*prefix, name))
-
 
 def spellings(value):
     """How a help text may write a default: 100 for 100.0, 1e6 for 1000000, x for Path('x')."""

@@ -16,7 +16,6 @@ or channel at fault, and leave no output or temporary file behind; bad usage exi
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import re
@@ -27,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _shared import subcommands
 
 from modelgen import __version__
 from modelgen.cli import build_parser, main
@@ -553,14 +553,6 @@ HELP_UNITS = {
     "models": ["in m"],
     "report": ["in m", "(N)", "cycles/m"],
 }
-
-
-def subcommands(parser, prefix=()):
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            for name, sub in action.choices.items():
-                yield (*prefix, name), sub
-                yield from subcommands(sub, (*prefix, name))
 
 
 def test_help_names_units():

@@ -12,6 +12,7 @@ import logging
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from _shared import QC_LOGGER
 
 from modelgen.cli import main
 from modelgen.estimation.estimate_files import load_estimate
@@ -230,27 +231,6 @@ def test_iri_skips_a_standstill(tmp_path, capsys, caplog):
     assert got["iri_m_per_km"] == right.overall_m_per_km
     assert any(f"{int((~moving).sum())} where the distance does not advance" in w
                for w in _warnings(caplog))
-
-
-QC_LOGGER = """
-name = "qc-logger"
-[time]
-column = "Time [ms]"
-unit = "ms"
-[speed]
-column = "VehSpd"
-unit = "km/h"
-[[channel]]
-kind = "displacement"
-of = "z_u"
-column = "Wheel height"
-unit = "mm"
-[[channel]]
-kind = "displacement"
-of = "z_s"
-column = "Body height"
-unit = "mm"
-"""
 
 
 def test_batch_equals_estimate_on_a_logger_file(tmp_path, caplog):

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _shared import QC_LOGGER as QC_HEIGHTS
 
 from modelgen.cli import main
 from modelgen.errors import DataError, SpecError
@@ -373,24 +374,7 @@ def test_bad_mapping_keys_are_spec_errors(tmp_path):
 
 
 # ------------------------------------------------------------------ the command line
-QC_LOGGER = """
-name = "qc-logger"
-[time]
-column = "Time [ms]"
-unit = "ms"
-[speed]
-column = "VehSpd"
-unit = "km/h"
-[[channel]]
-kind = "displacement"
-of = "z_u"
-column = "Wheel height"
-unit = "mm"
-[[channel]]
-kind = "displacement"
-of = "z_s"
-column = "Body height"
-unit = "mm"
+QC_LOGGER = QC_HEIGHTS + """
 [[channel]]
 kind = "acceleration"
 at = "wheel"
